@@ -1,0 +1,117 @@
+"""Content-addressed response cache and usage ledger in one SQLite file (WAL mode).
+
+Only validated answers are stored, so a re-run of a partially failed batch re-sends exactly the
+calls that had not succeeded. WAL plus a busy timeout makes it safe for several processes at once;
+each write is its own transaction, so a crash loses at most the answer in flight.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sqlite3
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+USAGE_FIELDS = ("calls", "cache_hits", "reasks", "failures", "valid_first", "valid_after_reask",
+                "never_valid", "prompt_tokens", "completion_tokens", "cost")
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS responses (
+    key TEXT PRIMARY KEY,
+    model TEXT NOT NULL,
+    stage TEXT NOT NULL,
+    answer TEXT NOT NULL,
+    created REAL NOT NULL
+);
+CREATE TABLE IF NOT EXISTS usage (
+    stage TEXT NOT NULL,
+    role TEXT NOT NULL,
+    model TEXT NOT NULL,
+    {cols},
+    PRIMARY KEY (stage, role, model)
+);
+CREATE TABLE IF NOT EXISTS embeddings (
+    key TEXT PRIMARY KEY,
+    vector BLOB NOT NULL
+);
+""".format(cols=",\n    ".join(f"{f} REAL NOT NULL DEFAULT 0" for f in USAGE_FIELDS))
+
+
+def request_key(**parts: Any) -> str:
+    """sha256 over the canonical JSON of everything that determines an answer."""
+    blob = json.dumps(parts, sort_keys=True, ensure_ascii=False, default=str).encode()
+    return hashlib.sha256(blob).hexdigest()
+
+
+class ResponseCache:
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._lock = threading.Lock()
+        self._conn = sqlite3.connect(self.path, timeout=60, check_same_thread=False, isolation_level=None)
+        self._conn.execute("PRAGMA journal_mode=WAL")
+        self._conn.execute("PRAGMA synchronous=NORMAL")
+        self._conn.execute("PRAGMA busy_timeout=60000")
+        with self._lock:
+            self._conn.executescript(_SCHEMA)
+
+    def get(self, key: str) -> str | None:
+        with self._lock:
+            row = self._conn.execute("SELECT answer FROM responses WHERE key = ?", (key,)).fetchone()
+        return row[0] if row else None
+
+    def put(self, key: str, *, model: str, stage: str, answer: str) -> None:
+        with self._lock:
+            self._conn.execute(
+                "INSERT OR IGNORE INTO responses (key, model, stage, answer, created) VALUES (?, ?, ?, ?, ?)",
+                (key, model, stage, answer, time.time()))
+
+    def count(self) -> int:
+        with self._lock:
+            return self._conn.execute("SELECT COUNT(*) FROM responses").fetchone()[0]
+
+    # ------------------------------------------------------------ usage ledger
+
+    def add_usage(self, stage: str, role: str, model: str, **counts: float) -> None:
+        unknown = set(counts) - set(USAGE_FIELDS)
+        if unknown:
+            raise ValueError(f"unknown usage fields: {sorted(unknown)}")
+        cols = list(counts)
+        if not cols:
+            return
+        sets = ", ".join(f"{c} = {c} + excluded.{c}" for c in cols)
+        sql = (f"INSERT INTO usage (stage, role, model, {', '.join(cols)}) VALUES (?, ?, ?, {', '.join('?' * len(cols))}) "
+               f"ON CONFLICT (stage, role, model) DO UPDATE SET {sets}")
+        with self._lock:
+            self._conn.execute(sql, (stage, role, model, *[counts[c] for c in cols]))
+
+    def usage_rows(self) -> list[dict[str, Any]]:
+        with self._lock:
+            cur = self._conn.execute(f"SELECT stage, role, model, {', '.join(USAGE_FIELDS)} FROM usage "
+                                     "ORDER BY stage, role, model")
+            names = [d[0] for d in cur.description]
+            return [dict(zip(names, row, strict=True)) for row in cur.fetchall()]
+
+    # ------------------------------------------------------------ embeddings
+
+    def get_embeddings(self, keys: list[str]) -> dict[str, bytes]:
+        out: dict[str, bytes] = {}
+        with self._lock:
+            for i in range(0, len(keys), 500):
+                chunk = keys[i:i + 500]
+                q = f"SELECT key, vector FROM embeddings WHERE key IN ({', '.join('?' * len(chunk))})"
+                out.update(self._conn.execute(q, chunk).fetchall())
+        return out
+
+    def put_embeddings(self, items: dict[str, bytes]) -> None:
+        with self._lock:
+            self._conn.execute("BEGIN")
+            self._conn.executemany("INSERT OR IGNORE INTO embeddings (key, vector) VALUES (?, ?)", items.items())
+            self._conn.execute("COMMIT")
+
+    def close(self) -> None:
+        with self._lock:
+            self._conn.close()

@@ -1,0 +1,307 @@
+"""The one door through which every LLM call passes.
+
+complete() = cache lookup -> litellm async completion (retries with backoff on transient faults,
+a process-wide concurrency bound and optional rate limit) -> JSON parsed into the caller's pydantic
+model -> the caller's domain check -> a bounded re-ask that quotes the error. Validated answers are
+cached; usage is counted per (stage, role, model) in the workspace.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+import random
+import re
+import threading
+import time
+from collections.abc import Awaitable, Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Generic, TypeVar
+
+import litellm
+from pydantic import BaseModel, ValidationError
+
+from uri_core.llm.cache import ResponseCache, request_key
+from uri_core.llm.errors import FORMAT_ERROR, InvalidAnswerError, MissingCredentialsError, ProviderError
+from uri_core.settings import RoleModel, Settings
+
+log = logging.getLogger("uri.llm")
+litellm.suppress_debug_info = True
+litellm.drop_params = True
+litellm.telemetry = False
+
+T = TypeVar("T", bound=BaseModel)
+
+TRANSIENT = (litellm.Timeout, litellm.RateLimitError, litellm.InternalServerError, litellm.ServiceUnavailableError,
+             litellm.APIConnectionError, litellm.BadGatewayError)
+IN_PROCESS_PREFIXES = ("sim/", "local/")
+
+
+class AnswerRejected(ValueError):
+    """Raised by a caller's check when a well-formed answer is wrong for the game (an illegal move...)."""
+
+
+@dataclass
+class Answer(Generic[T]):
+    value: T
+    valid: bool
+    error: str | None
+    attempts: int
+    model: str
+
+
+# ---------------------------------------------------------------- one event loop and one limiter per process
+
+class _Limiter:
+    """At most `concurrency` calls in flight and, optionally, at most `rps` starts per second."""
+
+    def __init__(self, concurrency: int, rps: float | None) -> None:
+        self.concurrency, self.rps = concurrency, rps
+        self.sem = asyncio.Semaphore(concurrency)
+        self.in_flight = 0
+        self.peak = 0
+        self._next_start = 0.0
+        self._rate_lock = asyncio.Lock()
+
+    async def __aenter__(self) -> None:
+        await self.sem.acquire()
+        if self.rps:
+            async with self._rate_lock:
+                now = time.monotonic()
+                wait = self._next_start - now
+                self._next_start = max(now, self._next_start) + 1.0 / self.rps
+            if wait > 0:
+                await asyncio.sleep(wait)
+        self.in_flight += 1
+        self.peak = max(self.peak, self.in_flight)
+
+    async def __aexit__(self, *exc: object) -> None:
+        self.in_flight -= 1
+        self.sem.release()
+
+
+_loop: asyncio.AbstractEventLoop | None = None
+_loop_lock = threading.Lock()
+_limiter: _Limiter | None = None
+
+
+def _background_loop() -> asyncio.AbstractEventLoop:
+    global _loop
+    with _loop_lock:
+        if _loop is None or _loop.is_closed():
+            _loop = asyncio.new_event_loop()
+            threading.Thread(target=_loop.run_forever, name="uri-llm-loop", daemon=True).start()
+        return _loop
+
+
+def process_limiter(concurrency: int, rps: float | None) -> _Limiter:
+    """The limiter every gateway of this process shares (resized when the settings change)."""
+    global _limiter
+    if _limiter is None or (_limiter.concurrency, _limiter.rps) != (concurrency, rps):
+        _limiter = _Limiter(concurrency, rps)
+    return _limiter
+
+
+# ---------------------------------------------------------------- parsing
+
+_FENCE = re.compile(r"```(?:json)?\s*(.*?)```", re.DOTALL)
+
+
+def extract_json(text: str) -> str:
+    """The JSON object in a model's answer: the whole text, a fenced block, or the outermost braces."""
+    text = text.strip()
+    if text.startswith("{"):
+        return text
+    fenced = _FENCE.search(text)
+    if fenced:
+        return fenced.group(1).strip()
+    start, end = text.find("{"), text.rfind("}")
+    return text[start:end + 1] if 0 <= start < end else text
+
+
+def parse_answer(text: str, model: type[T]) -> T:
+    return model.model_validate_json(extract_json(text))
+
+
+def _reask_message(error: str) -> dict[str, str]:
+    return {"role": "user", "content": f"<feedback>\nYour answer was rejected: {error}\n</feedback>\n"
+                                       "Answer again, in pure JSON that follows the required format."}
+
+
+def _short_error(err: ValidationError | Exception) -> str:
+    if isinstance(err, ValidationError):
+        parts = [f"{'.'.join(map(str, e['loc'])) or 'answer'}: {e['msg']}" for e in err.errors()[:5]]
+        return "; ".join(parts)
+    return str(err)[:500]
+
+
+def _retry_after(err: Exception) -> float | None:
+    headers = getattr(err, "litellm_response_headers", None) or getattr(getattr(err, "response", None), "headers", None)
+    try:
+        value = headers.get("retry-after") if headers else None
+        return float(value) if value is not None else None
+    except (TypeError, ValueError):
+        return None
+
+
+# ---------------------------------------------------------------- the gateway
+
+class Gateway:
+    def __init__(self, settings: Settings, domain: str, cache: ResponseCache | None = None) -> None:
+        self.settings = settings
+        self.domain = domain
+        self.cache = cache or ResponseCache(settings.workspace / "llm_cache.sqlite")
+        self.limiter = process_limiter(settings.concurrency, settings.requests_per_second)
+        self._no_json_mode: set[str] = set()
+        from uri_core.llm.providers import register_providers
+        register_providers(settings)
+
+    # ------------------------------------------------------------ public API
+
+    def role_model(self, role: str) -> RoleModel:
+        return self.settings.role(role, self.domain)
+
+    def check_credentials(self, roles: Iterable[str]) -> None:
+        """Fail before any work when a role's model needs an API key that is not in the environment."""
+        for role in roles:
+            rm = self.role_model(role)
+            model = rm.model or ""
+            if model.startswith(IN_PROCESS_PREFIXES) or rm.api_base:
+                continue
+            try:
+                env = litellm.validate_environment(model=model)
+            except Exception as err:  # litellm raises for models it cannot map to a provider
+                raise ProviderError(f"unknown model {model!r} for role {role}: {err}", stage=role) from err
+            if not env.get("keys_in_environment", True):
+                missing = ", ".join(env.get("missing_keys", [])) or "its API key"
+                raise MissingCredentialsError(f"model {model!r} for role {role} needs {missing} in the environment",
+                                              stage=role)
+
+    async def acomplete(self, *, stage: str, role: str, messages: list[dict[str, str]], response_model: type[T],
+                        seed: int | None = None, check: Callable[[T], None] | None = None) -> Answer[T]:
+        rm = self.role_model(role)
+        model = rm.model or ""
+        schema = response_model.model_json_schema()
+        messages = list(messages)
+        last_value: T | None = None
+        last_error = ""
+        attempts = self.settings.max_reasks + 1
+        for attempt in range(attempts):
+            key = request_key(model=model, api_base=rm.api_base, messages=messages, schema=schema,
+                              temperature=rm.temperature, seed=seed, prompt_version=self.settings.prompt_version,
+                              extra=rm.extra)
+            raw = self.cache.get(key)
+            if raw is not None:
+                self.cache.add_usage(stage, role, model, cache_hits=1)
+            else:
+                raw = await self._send(stage, role, rm, messages, response_model, seed, key)
+            try:
+                value = parse_answer(raw, response_model)
+            except (ValidationError, ValueError) as err:
+                last_error = f"{FORMAT_ERROR}: {_short_error(err)}"
+            else:
+                self.cache.put(key, model=model, stage=stage, answer=raw)
+                last_value = value
+                try:
+                    if check is not None:
+                        check(value)
+                except AnswerRejected as err:
+                    last_error = str(err)
+                else:
+                    self.cache.add_usage(stage, role, model, **{"valid_first" if attempt == 0 else "valid_after_reask": 1})
+                    return Answer(value=value, valid=True, error=None, attempts=attempt + 1, model=model)
+            if attempt + 1 < attempts:
+                self.cache.add_usage(stage, role, model, reasks=1)
+                messages = [*messages, {"role": "assistant", "content": raw}, _reask_message(last_error)]
+        self.cache.add_usage(stage, role, model, never_valid=1)
+        if last_value is None:
+            raise InvalidAnswerError(f"{role} answer from {model} still invalid after {attempts} tries: {last_error}",
+                                     stage=stage, request_key=key)
+        return Answer(value=last_value, valid=False, error=last_error, attempts=attempts, model=model)
+
+    def complete(self, **kwargs: Any) -> Answer:
+        return self.run(self.acomplete(**kwargs))
+
+    def run(self, coro: Awaitable[Any]) -> Any:
+        """Run a coroutine on the process's LLM event loop and wait for it (callable from any thread)."""
+        return asyncio.run_coroutine_threadsafe(coro, _background_loop()).result()
+
+    def gather(self, coros: Iterable[Awaitable[Any]], return_exceptions: bool = False) -> list[Any]:
+        async def _all() -> list[Any]:
+            return await asyncio.gather(*coros, return_exceptions=return_exceptions)
+        return self.run(_all())
+
+    def usage(self) -> list[dict[str, Any]]:
+        return self.cache.usage_rows()
+
+    # ------------------------------------------------------------ sending, with retries
+
+    async def _send(self, stage: str, role: str, rm: RoleModel, messages: list[dict[str, str]],
+                    response_model: type[BaseModel], seed: int | None, key: str) -> str:
+        model = rm.model or ""
+        kwargs: dict[str, Any] = dict(model=model, messages=messages, temperature=rm.temperature,
+                                      timeout=rm.timeout_s, num_retries=0, **rm.extra)
+        if seed is not None:
+            kwargs["seed"] = seed
+        if rm.api_base:
+            kwargs["api_base"] = rm.api_base
+        if rm.max_tokens:
+            kwargs["max_tokens"] = rm.max_tokens
+        if model not in self._no_json_mode:
+            kwargs["response_format"] = {"type": "json_schema", "json_schema": {
+                "name": response_model.__name__, "schema": response_model.model_json_schema(), "strict": False}}
+        s = self.settings
+        for attempt in range(s.max_retries + 1):
+            async with self.limiter:
+                try:
+                    self.cache.add_usage(stage, role, model, calls=1)
+                    response = await litellm.acompletion(**kwargs)
+                except TRANSIENT as err:
+                    self.cache.add_usage(stage, role, model, failures=1)
+                    if attempt == s.max_retries:
+                        raise ProviderError(f"{type(err).__name__} from {model} after {attempt + 1} tries: {err}",
+                                            stage=stage, request_key=key) from err
+                    delay = min(s.backoff_max_s, s.backoff_base_s * 2 ** attempt) * random.uniform(0.5, 1.0)
+                    if isinstance(err, litellm.RateLimitError):
+                        delay = max(delay, _retry_after(err) or 0.0)
+                    log.warning("[%s] %s from %s, retry %d in %.2fs", stage, type(err).__name__, model,
+                                attempt + 1, delay)
+                except litellm.BadRequestError as err:
+                    self.cache.add_usage(stage, role, model, failures=1)
+                    if "response_format" in kwargs and re.search(r"response_format|json", str(err), re.I):
+                        log.warning("[%s] %s rejects JSON mode; asking for plain text", stage, model)
+                        self._no_json_mode.add(model)
+                        kwargs.pop("response_format")
+                        continue
+                    raise ProviderError(f"{model} refused the request: {err}", stage=stage, request_key=key) from err
+                except litellm.AuthenticationError as err:
+                    self.cache.add_usage(stage, role, model, failures=1)
+                    raise ProviderError(f"authentication failed for {model} (check its API key): {err}",
+                                        stage=stage, request_key=key) from err
+                except litellm.APIError as err:
+                    self.cache.add_usage(stage, role, model, failures=1)
+                    raise ProviderError(f"{type(err).__name__} from {model}: {err}", stage=stage,
+                                        request_key=key) from err
+                else:
+                    self._count_tokens(stage, role, model, response)
+                    content = response.choices[0].message.content
+                    return content if isinstance(content, str) else json.dumps(content)
+            await asyncio.sleep(delay)
+        raise AssertionError("unreachable")
+
+    def _count_tokens(self, stage: str, role: str, model: str, response: Any) -> None:
+        usage = getattr(response, "usage", None)
+        cost = 0.0
+        try:
+            cost = float(response._hidden_params.get("response_cost") or 0.0)
+        except (AttributeError, TypeError, ValueError):
+            pass
+        self.cache.add_usage(stage, role, model, prompt_tokens=getattr(usage, "prompt_tokens", 0) or 0,
+                             completion_tokens=getattr(usage, "completion_tokens", 0) or 0, cost=cost)
+
+
+def open_gateway(settings: Settings, domain: str, workspace: Path | None = None) -> Gateway:
+    cache = ResponseCache((workspace or settings.workspace) / "llm_cache.sqlite")
+    return Gateway(settings, domain, cache)

@@ -1,0 +1,128 @@
+"""The offline simulated provider `sim/<domain>`: an honest stand-in for every LLM role.
+
+It answers only from what the prompt holds: the role from the prompt's `# Task:` heading, the
+inputs from its tagged sections (<text>, <knowledge>, <state_json> ...). The game supplies the
+answers through its SimResponder; this frame adds determinism (the same request and seed give the
+same answer), the configured error rates, and fault injection (latency, malformed JSON, errors).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import hashlib
+import json
+import random
+import re
+import threading
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+from uri_core.llm.errors import FORMAT_ERROR
+from uri_core.settings import SimSettings
+
+_HEADING = re.compile(r"^# Task: (?P<role>[a-z_]+)\b", re.MULTILINE)
+_SECTION = re.compile(r"<(?P<tag>[a-z_]+)>\n?(?P<body>.*?)\n?</(?P=tag)>", re.DOTALL)
+
+
+class SimFault(Exception):
+    """A fault the simulator was asked to inject; carries an HTTP-like status code."""
+
+    def __init__(self, status_code: int, message: str, retry_after: float | None = None) -> None:
+        super().__init__(message)
+        self.status_code = status_code
+        self.retry_after = retry_after
+
+
+@dataclass
+class SimRequest:
+    role: str
+    sections: dict[str, str]
+    feedback: str | None = None
+    attempt: int = 0
+    seed: int | None = None
+    messages: list[dict[str, Any]] = field(default_factory=list)
+
+    def json(self, tag: str, default: Any = None) -> Any:
+        """A section parsed as JSON, or `default` when absent."""
+        body = self.sections.get(tag)
+        return default if body is None else json.loads(body)
+
+
+class SimResponder(Protocol):
+    """Implemented by each game: the answer (a JSON-able dict) for one request."""
+
+    def respond(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]: ...
+
+
+def parse_request(messages: list[dict[str, Any]], seed: int | None = None) -> SimRequest:
+    user = [m for m in messages if m.get("role") == "user"]
+    if not user:
+        raise ValueError("the simulated provider needs a user message")
+    first = str(user[0].get("content", ""))
+    heading = _HEADING.search(first)
+    if heading is None:
+        raise ValueError("the simulated provider needs a '# Task: <role>' heading in the first user message")
+    sections = {m["tag"]: m["body"] for m in _SECTION.finditer(first)}
+    feedbacks = []
+    for message in user[1:]:
+        found = _SECTION.search(str(message.get("content", "")))
+        if found and found["tag"] == "feedback":
+            feedbacks.append(found["body"])
+    # Only rejections of the content count as a new attempt: after a format error (a truncated
+    # answer, say) the simulator gives the same answer it would have given the first time.
+    attempt = sum(1 for f in feedbacks if FORMAT_ERROR not in f)
+    return SimRequest(role=heading["role"], sections=sections, feedback=feedbacks[-1] if feedbacks else None,
+                      attempt=attempt, seed=seed, messages=messages)
+
+
+def request_rng(base_seed: int, domain: str, request: SimRequest) -> random.Random:
+    """The answer's random stream: a function of the original prompt, the call's seed and the attempt."""
+    first = [m for m in request.messages if m.get("role") != "assistant"][:2]
+    blob = json.dumps([base_seed, domain, first, request.seed, request.attempt], sort_keys=True,
+                      ensure_ascii=False).encode()
+    return random.Random(int.from_bytes(hashlib.sha256(blob).digest()[:8], "big"))
+
+
+def count_tokens(text: str) -> int:
+    """A rough count (4 characters a token), enough for the simulator's usage figures."""
+    return max(1, len(text) // 4)
+
+
+class SimEngine:
+    """Turns a chat request into an answer string, with faults. Shared by the litellm provider and sim-server."""
+
+    def __init__(self, sim: SimSettings, base_seed: int = 0) -> None:
+        self.sim = sim
+        self.base_seed = base_seed
+        self._responders: dict[str, SimResponder] = {}
+        # Faults come from their own process-wide stream, so a retried call can succeed and the
+        # answers themselves stay those of a run without faults.
+        self._faults = random.Random(base_seed + 7919)
+        self._faults_lock = threading.Lock()
+
+    def responder(self, domain: str) -> SimResponder:
+        if domain not in self._responders:
+            from uri_core.domain import load_domain
+            self._responders[domain] = load_domain(domain).sim_responder()
+        return self._responders[domain]
+
+    def _fault(self, rate: float) -> bool:
+        if not rate:
+            return False
+        with self._faults_lock:
+            return self._faults.random() < rate
+
+    def answer_sync(self, domain: str, messages: list[dict[str, Any]], seed: int | None) -> str:
+        if self._fault(self.sim.exception_rate):
+            raise SimFault(500, "simulated provider fault")
+        request = parse_request(messages, seed)
+        rng = request_rng(self.base_seed, domain, request)
+        answer = json.dumps(self.responder(domain).respond(request, rng, self.sim), ensure_ascii=False)
+        if self._fault(self.sim.malformed_rate):
+            return answer[: max(1, len(answer) // 2)]
+        return answer
+
+    async def answer(self, domain: str, messages: list[dict[str, Any]], seed: int | None) -> str:
+        if self.sim.latency_s:
+            await asyncio.sleep(self.sim.latency_s)
+        return self.answer_sync(domain, messages, seed)

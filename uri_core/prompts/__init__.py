@@ -1,0 +1,53 @@
+"""The paper's prompt templates (appendix F), filled from a domain's simulator information.
+
+Every prompt is one system message and one user message. The user message starts with a
+`# Task: <role>` heading and carries its inputs in tagged sections (<text>...</text>), so that
+both a real model and the offline simulator can read them. Templates are plain text files beside
+this module, named after the role.
+"""
+
+from __future__ import annotations
+
+import json
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+from uri_core.domain import SimInfo
+
+_DIR = Path(__file__).parent
+
+
+@cache
+def template(role: str) -> str:
+    path = _DIR / f"{role}.txt"
+    if not path.exists():
+        raise KeyError(f"no prompt template for role {role!r}")
+    return path.read_text(encoding="utf-8")
+
+
+def section(tag: str, body: Any) -> str:
+    text = body if isinstance(body, str) else json.dumps(body, ensure_ascii=False)
+    return f"<{tag}>\n{text}\n</{tag}>"
+
+
+def build(role: str, info: SimInfo, kind: str | None = None, **sections: Any) -> list[dict[str, str]]:
+    """Messages for `role`; `sections` become tagged sections appended after the template."""
+    fill = {
+        "task_info": info.task_info,
+        "observation_space_desc": info.observation_space_desc,
+        "action_space_desc": info.action_space_desc,
+        "scope_fields": info.scope_fields,
+        "knowledge_type": kind or "",
+        "knowledge_type_desc": info.knowledge_type.get(kind or "", ""),
+        "knowledge_function_example": info.knowledge_function_example.get(kind or "", ""),
+        "knowledge_format": info.knowledge_format.get(kind or "", ""),
+        "hint": info.hints.get(kind or role, ""),
+        "inference_format_example": info.inference_format_example.get(kind or role, ""),
+    }
+    body = template(role).format(**fill).rstrip()
+    tagged = [section("knowledge_type", kind)] if kind else []
+    tagged += [section(tag, value) for tag, value in sections.items() if value is not None]
+    user = f"# Task: {role}\n\n{body}\n\n" + "\n\n".join(tagged)
+    system = f"You are {info.task_info} You answer in pure JSON only."
+    return [{"role": "system", "content": system}, {"role": "user", "content": user}]

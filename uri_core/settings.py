@@ -1,0 +1,186 @@
+"""All settings in one place: environment (prefix URI_, nested with __), an optional uri.toml, presets.
+
+Precedence, highest first: arguments given in code or on the command line, URI_* environment
+variables, uri.toml in the working directory, the chosen preset, the defaults below. The defaults
+are the paper's hyper-parameters (Table 5); presets scale the amount of work.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, Field, model_validator
+from pydantic_settings import BaseSettings, PydanticBaseSettingsSource, SettingsConfigDict, TomlConfigSettingsSource
+
+ROLES = ("extract", "aggregate", "scope", "instantiate", "policy", "dynamics", "reward", "agent")
+
+
+class RoleModel(BaseModel):
+    """The model and call parameters of one LLM role; unset fields fall back to the top-level ones."""
+
+    model: str | None = None
+    api_base: str | None = None
+    temperature: float | None = None
+    max_tokens: int | None = None
+    timeout_s: float | None = None
+    extra: dict[str, Any] = Field(default_factory=dict, description="passed to litellm as keyword arguments")
+
+
+class SimSettings(BaseModel):
+    """The offline simulated provider: how wrong its answers are and which faults it injects."""
+
+    policy_random_rate: float = 0.2
+    dynamics_error_rate: float = 0.1
+    reward_error_rate: float = 0.1
+    latency_s: float = 0.0
+    malformed_rate: float = 0.0
+    exception_rate: float = 0.0
+
+
+class UnderstandSettings(BaseModel):
+    n_agg: int = 4
+    tau: float = 0.95
+    stop_rule: Literal["no_shrink", "shrink_below_10pct"] = "no_shrink"
+    max_rounds: int = 10
+    extract_batch: int = 40
+    max_more_text: int = 3
+    max_segment_chars: int = 1200
+    max_segments: int | None = None
+
+
+class RehearseSettings(BaseModel):
+    n_scope: int = 5
+    n_ret: int = 15
+    retrieval: Literal["scope", "vector"] = "scope"
+    instantiate_reuse: int = 3
+    horizon: int = 10
+    trajectories: int = 1500
+    batch_size: int = 100
+    max_reasks: int = 2
+
+
+class IntrospectSettings(BaseModel):
+    n_ens: int = 20
+    ens_hidden: int = 200
+    ens_epochs: int = 50
+    ens_lr: float = 1e-3
+    lr: float = 1e-4
+    eta_t: float = 0.5
+    eta_r: float = 0.5
+    alpha: float = 60.0
+    gamma: float = 0.99
+    batch_size: int = 256
+    steps: int = 20000
+    checkpoint_interval: int = 2000
+    hidden: int = 256
+    torch_threads: int = 1
+
+
+class EvaluateSettings(BaseModel):
+    games: int = 200
+    best_k: int = 3
+
+
+PRESETS: dict[str, dict[str, Any]] = {
+    "paper": {},
+    "demo": {
+        "introspect": {"n_ens": 5, "ens_epochs": 30, "steps": 8000, "checkpoint_interval": 1000, "lr": 3e-4},
+        "evaluate": {"games": 100},
+    },
+    "tiny": {
+        "understand": {"max_segments": 12, "max_rounds": 2},
+        "rehearse": {"trajectories": 8, "batch_size": 4, "n_ret": 5},
+        "introspect": {"n_ens": 2, "ens_epochs": 3, "steps": 200, "checkpoint_interval": 100, "hidden": 32,
+                       "ens_hidden": 32},
+        "evaluate": {"games": 10},
+    },
+}
+
+
+def _deep_merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _deep_merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+class Settings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="URI_", env_nested_delimiter="__", toml_file="uri.toml",
+                                      extra="forbid")
+
+    preset: str = "paper"
+    name: str = "default"
+    home: Path | None = Field(default=None, description="workspace folder; default ./runs/<name>")
+    model: str = Field(default="sim/{domain}", description="litellm model string for every role not overridden")
+    models: dict[str, RoleModel] = Field(default_factory=dict, description="per-role overrides, keys in ROLES")
+    embedding_model: str = "local/all-minilm-l6-v2"
+    api_base: str | None = None
+    temperature: float = 0.7
+    seed: int = 0
+    concurrency: int = 16
+    requests_per_second: float | None = None
+    timeout_s: float = 60.0
+    max_retries: int = 5
+    backoff_base_s: float = 0.5
+    backoff_max_s: float = 30.0
+    max_reasks: int = 2
+    prompt_version: str = "1"
+    prefect_concurrency_limit: str | None = Field(
+        default=None, description="name of a Prefect global concurrency limit taken around each LLM call")
+    task_runner: Literal["threads", "dask"] = "threads"
+
+    sim: SimSettings = Field(default_factory=SimSettings)
+    understand: UnderstandSettings = Field(default_factory=UnderstandSettings)
+    rehearse: RehearseSettings = Field(default_factory=RehearseSettings)
+    introspect: IntrospectSettings = Field(default_factory=IntrospectSettings)
+    evaluate: EvaluateSettings = Field(default_factory=EvaluateSettings)
+
+    @classmethod
+    def settings_customise_sources(cls, settings_cls: type[BaseSettings], init_settings: PydanticBaseSettingsSource,
+                                   env_settings: PydanticBaseSettingsSource, dotenv_settings: PydanticBaseSettingsSource,
+                                   file_secret_settings: PydanticBaseSettingsSource):
+        return init_settings, env_settings, TomlConfigSettingsSource(settings_cls)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _apply_preset(cls, data: Any) -> Any:
+        if not isinstance(data, dict):
+            return data
+        preset = data.get("preset", "paper")
+        if preset not in PRESETS:
+            raise ValueError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
+        return _deep_merge(PRESETS[preset], data)
+
+    @model_validator(mode="after")
+    def _check_roles(self) -> Settings:
+        unknown = set(self.models) - set(ROLES)
+        if unknown:
+            raise ValueError(f"unknown role(s) in models: {', '.join(sorted(unknown))}; roles are {', '.join(ROLES)}")
+        return self
+
+    @property
+    def workspace(self) -> Path:
+        return (self.home or Path("runs") / self.name).resolve()
+
+    def role(self, role: str, domain: str) -> RoleModel:
+        """The fully resolved model settings of one role for one domain."""
+        if role not in ROLES:
+            raise ValueError(f"unknown role {role!r}; roles are {', '.join(ROLES)}")
+        override = self.models.get(role, RoleModel())
+        return RoleModel(
+            model=(override.model or self.model).format(domain=domain),
+            api_base=override.api_base or self.api_base,
+            temperature=self.temperature if override.temperature is None else override.temperature,
+            max_tokens=override.max_tokens,
+            timeout_s=override.timeout_s or self.timeout_s,
+            extra=override.extra,
+        )
+
+
+def load_settings(**overrides: Any) -> Settings:
+    """Settings from the environment and uri.toml, with `overrides` (None values ignored) on top."""
+    return Settings(**{k: v for k, v in overrides.items() if v is not None})
