@@ -120,6 +120,11 @@ class Domain(ABC):
     def opponents(self) -> dict[str, Any]:
         """Built-in opponent names -> factories taking keyword arguments (gateway=..., store=... for LLM ones)."""
 
+    def exact_outcome(self, player: Opponent, opponent: Opponent) -> tuple[float, float, float] | None:
+        """Exact (win, draw, loss) of `player` (moving first) against `opponent`, where the game tree is small
+        enough and both move distributions are known; None where it cannot be computed."""
+        return None
+
     # ------------------------------------------------ the offline simulator
     @abstractmethod
     def sim_responder(self) -> SimResponder: ...

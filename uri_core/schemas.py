@@ -148,3 +148,9 @@ class MatchResult(Record):
     win_ci: tuple[float, float] | None = None
     net_ci: tuple[float, float] | None = None
     extra: dict[str, float] = Field(default_factory=dict)
+
+
+class BookAnswer(Record):
+    """Prompt 1 (appendix A.2): a tutorial written from expert trajectories."""
+
+    paragraphs: list[str]
