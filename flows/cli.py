@@ -54,6 +54,232 @@ def fail(message: str, code: int = 1) -> None:
     raise typer.Exit(code)
 
 
+def _load_domain(name: str) -> Any:
+    from uri_core.domain import load_domain
+
+    try:
+        return load_domain(name)
+    except KeyError as err:
+        fail(str(err.args[0]))
+
+
+def _player_deps(spec: str, domain: Any, knowledge_path: str | None, eps: float | None) -> dict[str, Any]:
+    deps: dict[str, Any] = {}
+    if eps is not None:
+        deps["eps"] = eps
+    if not spec.startswith("llm-"):
+        return deps
+    from uri_core.embed import Embedder
+    from uri_core.llm.gateway import open_gateway
+    from uri_core.schemas import Knowledge
+    from uri_core.settings import load_settings
+
+    settings = load_settings()
+    deps["gateway"] = open_gateway(settings, domain.name)
+    if spec == "llm-rag":
+        if not knowledge_path:
+            fail("llm-rag needs --knowledge PATH, a JSONL file of knowledge records")
+        records = []
+        with open(knowledge_path, encoding="utf-8") as fh:
+            for n, line in enumerate(fh, 1):
+                if line.strip():
+                    try:
+                        records.append(Knowledge.model_validate_json(line))
+                    except ValueError as err:
+                        fail(f"{knowledge_path}:{n}: not a knowledge record: {err}")
+        deps["knowledge"] = records
+        deps["embedder"] = Embedder(settings.embedding_model, cache=deps["gateway"].cache)
+    return deps
+
+
+@app.command("evaluate")
+def evaluate_cmd(
+    domain_name: str = typer.Argument(..., metavar="DOMAIN"),
+    policy: str = typer.Option(..., "--policy", help="an opponent name or a trained policy's path (plays first)"),
+    opponent: str = typer.Option("random", "--opponent", help="an opponent name or a trained policy's path"),
+    exact: bool = typer.Option(False, "--exact", help="exact expected outcome by enumerating the game tree"),
+    games: int | None = typer.Option(None, "--games", help="matches to play (default: settings evaluate.games)"),
+    seed: int = typer.Option(0, "--seed"),
+    eps: float | None = typer.Option(None, "--eps", help="minimax-noise's random-move rate (default 0.3)"),
+    knowledge: str | None = typer.Option(None, "--knowledge", help="JSONL of knowledge records, for llm-rag"),
+    as_json: bool = typer.Option(False, "--json"),
+) -> None:
+    """Match a policy against an opponent: win, draw, loss and net win rate, exactly or over N games."""
+    from uri_core.evaluate import evaluate, load_player
+    from uri_core.settings import load_settings
+
+    domain = _load_domain(domain_name)
+    if exact and games is not None:
+        fail("give either --exact or --games, not both")
+    try:
+        player = load_player(domain, policy, **_player_deps(policy, domain, knowledge, eps))
+        rival = load_player(domain, opponent, **_player_deps(opponent, domain, knowledge, eps))
+        n = games if games is not None else load_settings().evaluate.games
+        result = evaluate(domain, player, rival, exact=exact, games=n, seed=seed)
+    except (ValueError, FileNotFoundError) as err:
+        fail(str(err))
+    emit(result.model_dump(), as_json)
+
+
+@app.command("book")
+def book_cmd(
+    domain_name: str = typer.Argument(..., metavar="DOMAIN"),
+    model: str | None = typer.Option(None, "--model", help="litellm model string (default: the settings' model)"),
+    out: str | None = typer.Option(None, "--out", help="file to write (default: <workspace>/book/<domain>.md)"),
+    seed: int = typer.Option(0, "--seed"),
+    batch: int = typer.Option(8, "--batch", help="trajectories per prompt"),
+    all_openings: bool = typer.Option(False, "--all-openings", help="every first move, not one random one"),
+    as_json: bool = typer.Option(False, "--json"),
+) -> None:
+    """Write a tutorial from expert trajectories the paper's way (appendix A.2, Prompt 1)."""
+    from pathlib import Path
+
+    from uri_core.llm.gateway import open_gateway
+    from uri_core.settings import RoleModel, load_settings
+
+    domain = _load_domain(domain_name)
+    if not hasattr(domain, "generate_tutorial"):
+        fail(f"domain {domain_name} cannot generate a tutorial from trajectories")
+    settings = load_settings()
+    if model:
+        settings.models["extract"] = RoleModel(model=model)
+    target = Path(out) if out else settings.workspace / "book" / f"{domain.name}.md"
+    try:
+        report = domain.generate_tutorial(open_gateway(settings, domain.name), target, seed=seed, batch=batch,
+                                          all_openings=all_openings)
+    except ValueError as err:
+        fail(str(err))
+    emit(report, as_json)
+
+
+DOCTOR_PACKAGES = ("torch", "prefect", "d3rlpy", "litellm", "lancedb", "pyarrow", "gymnasium", "pydantic",
+                   "sentence-transformers")
+
+
+@app.command()
+def doctor(domain: str = typer.Option("tictactoe", help="the domain whose sim/<domain> model the roles use"),
+           embedding: bool = typer.Option(True, help="also embed one text with the embedding model"),
+           as_json: bool = typer.Option(False, "--json", help="print one JSON object")) -> None:
+    """Installed versions, the workspace, and whether each role's model answers (one tiny call each)."""
+    import platform
+    from importlib.metadata import PackageNotFoundError, version
+
+    from uri_core.llm.gateway import Gateway
+    from uri_core.settings import ROLES, load_settings
+
+    versions = {"python": platform.python_version()}
+    for name in DOCTOR_PACKAGES:
+        try:
+            versions[name] = version(name)
+        except PackageNotFoundError:
+            versions[name] = "not installed"
+    settings = load_settings()
+    # a doctor answers quickly: one retry, no re-ask
+    gateway = Gateway(settings.model_copy(update={"max_retries": 1, "max_reasks": 0}), domain)
+    roles = gateway.gather(gateway.aping(role) for role in ROLES)
+    if embedding:
+        roles.append(_ping_embedding(settings))
+    report = {"versions": versions, "workspace": str(settings.workspace), "preset": settings.preset,
+              "roles": roles}
+    emit(report, as_json, "uri doctor")
+    if not all(r["answers"] for r in roles):
+        raise typer.Exit(1)
+
+
+def _ping_embedding(settings: Any) -> dict[str, Any]:
+    import time
+
+    from uri_core.embed import Embedder
+
+    start = time.monotonic()
+    try:
+        dim = int(Embedder(settings.embedding_model, api_base=settings.api_base).embed(["ping"]).shape[1])
+        error = None
+    except Exception as err:  # any failure is what the doctor reports
+        dim, error = None, f"{type(err).__name__}: {err}"
+    return {"role": "embedding", "model": settings.embedding_model, "answers": error is None,
+            "seconds": round(time.monotonic() - start, 3), "error": error, "dim": dim}
+
+
+@app.command("sim-server")
+def sim_server(host: str = typer.Option("127.0.0.1", help="a loopback address"),
+               port: int = typer.Option(8765, min=1, max=65535),
+               domain: str = typer.Option("tictactoe", help="the game whose simulated answers it serves"),
+               api_key: str | None = typer.Option(None, envvar="URI_SIM_SERVER_API_KEY", show_default=False,
+                                                  help="require this bearer token (401 otherwise)")) -> None:
+    """The simulated provider as an OpenAI-compatible endpoint: point any client at http://HOST:PORT/v1.
+
+    Error rates and faults come from the settings (URI_SIM__*, e.g. URI_SIM__EXCEPTION_RATE=0.05)."""
+    from uri_core.llm.sim import SimEngine
+    from uri_core.llm.sim_server import SimApp, SimServer, check_loopback
+    from uri_core.settings import load_settings
+
+    try:
+        check_loopback(host)
+    except ValueError as err:
+        fail(str(err))
+    settings = load_settings()
+    server = SimServer(SimApp(SimEngine(settings.sim, settings.seed), domain, api_key), host, port, log_level="info")
+    console.print(f"sim-server for {domain!r} on {server.url} (model openai/sim-{domain}, api_base {server.url})")
+    server.serve()
+
+
+@app.command("local-server")
+def local_server(model: str = typer.Option("local/smollm2", help="local/<alias> or local/<path to .gguf>"),
+                 host: str = typer.Option("127.0.0.1", help="a loopback address"),
+                 port: int = typer.Option(8766, min=1, max=65535),
+                 name: str | None = typer.Option(None, help="the model id it answers to (default: the file's name)"),
+                 ) -> None:
+    """The local llama.cpp model as an OpenAI-compatible endpoint: use model openai/NAME with api_base
+    http://HOST:PORT/v1."""
+    import uvicorn
+
+    from uri_core.llm.errors import ProviderError
+    from uri_core.llm.local_server import LocalApp
+    from uri_core.llm.sim_server import check_loopback
+
+    try:
+        check_loopback(host)
+        app_ = LocalApp(model, name)
+    except (ValueError, ProviderError) as err:
+        fail(str(err))
+    console.print(f"local-server for {model!r} on http://{host}:{port}/v1 (model openai/{app_.name}, "
+                  f"api_base http://{host}:{port}/v1)")
+    uvicorn.run(app_, host=host, port=port, log_level="info")
+
+
+@app.command("estimate")
+def estimate_cmd(domain: str = typer.Argument(..., help="the game, e.g. tictactoe"),
+                 preset: str = typer.Option("paper", help="paper, demo or tiny"),
+                 model: str | None = typer.Option(None, help="litellm model string for every role not overridden"),
+                 episode_steps: float | None = typer.Option(None, help="mean learner steps per game (default: "
+                                                                       "measured from random play)"),
+                 as_json: bool = typer.Option(False, "--json", help="print one JSON object")) -> None:
+    """Expected LLM calls, tokens and cost per role of a run with these settings, before running it."""
+    from pydantic import ValidationError
+
+    from uri_core.estimate import Assumptions, estimate
+    from uri_core.settings import load_settings
+
+    try:
+        settings = load_settings(preset=preset, model=model)
+    except ValidationError as err:
+        fail(str(err))
+    result = estimate(settings, _load_domain(domain), Assumptions(episode_steps=episode_steps))
+    out = result.model_dump()
+    if not as_json:
+        out.pop("assumptions")
+        out["roles"] = [{**r, "cost_usd": "unknown" if r["cost_usd"] is None else r["cost_usd"]}
+                        for r in out["roles"]]
+        if out["total_cost_usd"] is None:
+            out["total_cost_usd"] = "unknown (litellm has no price for a model)"
+    emit(out, as_json, f"uri estimate {domain} --preset {preset}")
+
+
+# the stage commands (understand, rehearse, run, ...) register themselves on `app`
+from flows import cli_stages  # noqa: E402,F401
+
+
 def main() -> None:
     app()
 

@@ -33,9 +33,32 @@ class SimSettings(BaseModel):
     policy_random_rate: float = 0.2
     dynamics_error_rate: float = 0.1
     reward_error_rate: float = 0.1
+    illegal_action_rate: float = 0.02
     latency_s: float = 0.0
-    malformed_rate: float = 0.0
-    exception_rate: float = 0.0
+    # Faults, each at its own rate per call (they are exclusive: the total fault rate is their sum).
+    malformed_rate: float = Field(default=0.0, ge=0, le=1, description="answer cut in half (truncated JSON)")
+    exception_rate: float = Field(default=0.0, ge=0, le=1, description="HTTP 500")
+    rate_limit_rate: float = Field(default=0.0, ge=0, le=1, description="HTTP 429 with Retry-After")
+    retry_after_s: float = Field(default=1.0, ge=0)
+    stall_rate: float = Field(default=0.0, ge=0, le=1, description="no answer for stall_s (past the client timeout)")
+    stall_s: float = Field(default=120.0, ge=0)
+    drop_rate: float = Field(default=0.0, ge=0, le=1, description="connection dropped mid-answer")
+
+    @model_validator(mode="after")
+    def _check_total(self) -> SimSettings:
+        if self.fault_rate > 1:
+            raise ValueError(f"sim fault rates add up to {self.fault_rate:.2f}; their sum must be at most 1")
+        return self
+
+    def answer_rates(self) -> dict[str, float]:
+        """The settings that change the simulator's answers (faults do not): part of its cache key."""
+        return {"policy_random_rate": self.policy_random_rate, "dynamics_error_rate": self.dynamics_error_rate,
+                "reward_error_rate": self.reward_error_rate, "illegal_action_rate": self.illegal_action_rate}
+
+    @property
+    def fault_rate(self) -> float:
+        return (self.malformed_rate + self.exception_rate + self.rate_limit_rate + self.stall_rate
+                + self.drop_rate)
 
 
 class UnderstandSettings(BaseModel):
@@ -73,6 +96,7 @@ class IntrospectSettings(BaseModel):
     batch_size: int = 256
     steps: int = 20000
     checkpoint_interval: int = 2000
+    target_update_interval: int = Field(default=1000, gt=0, description="CQL steps between target-network syncs")
     hidden: int = 256
     torch_threads: int = 1
 
@@ -115,6 +139,7 @@ class Settings(BaseSettings):
     preset: str = "paper"
     name: str = "default"
     home: Path | None = Field(default=None, description="workspace folder; default ./runs/<name>")
+    llm_cache: Path | None = Field(default=None, description="the LLM response cache; default <workspace>/llm_cache.sqlite")
     model: str = Field(default="sim/{domain}", description="litellm model string for every role not overridden")
     models: dict[str, RoleModel] = Field(default_factory=dict, description="per-role overrides, keys in ROLES")
     embedding_model: str = "local/all-minilm-l6-v2"
@@ -165,6 +190,10 @@ class Settings(BaseSettings):
     @property
     def workspace(self) -> Path:
         return (self.home or Path("runs") / self.name).resolve()
+
+    @property
+    def llm_cache_path(self) -> Path:
+        return (self.llm_cache or self.workspace / "llm_cache.sqlite").resolve()
 
     def role(self, role: str, domain: str) -> RoleModel:
         """The fully resolved model settings of one role for one domain."""

@@ -7,6 +7,7 @@ each write is its own transaction, so a crash loses at most the answer in flight
 
 from __future__ import annotations
 
+import atexit
 import hashlib
 import json
 import sqlite3
@@ -15,6 +16,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+USAGE_FLUSH_S = 0.5  # usage counts are written in batches, at most this long after they happen
 USAGE_FIELDS = ("calls", "cache_hits", "reasks", "failures", "valid_first", "valid_after_reask",
                 "never_valid", "prompt_tokens", "completion_tokens", "cost")
 
@@ -57,6 +59,10 @@ class ResponseCache:
         self._conn.execute("PRAGMA busy_timeout=60000")
         with self._lock:
             self._conn.executescript(_SCHEMA)
+        self._pending: dict[tuple[str, str, str], dict[str, float]] = {}
+        self._last_flush = time.monotonic()
+        self._closed = False
+        atexit.register(self.flush)
 
     def get(self, key: str) -> str | None:
         with self._lock:
@@ -79,16 +85,32 @@ class ResponseCache:
         unknown = set(counts) - set(USAGE_FIELDS)
         if unknown:
             raise ValueError(f"unknown usage fields: {sorted(unknown)}")
-        cols = list(counts)
-        if not cols:
-            return
-        sets = ", ".join(f"{c} = {c} + excluded.{c}" for c in cols)
-        sql = (f"INSERT INTO usage (stage, role, model, {', '.join(cols)}) VALUES (?, ?, ?, {', '.join('?' * len(cols))}) "
+        with self._lock:
+            row = self._pending.setdefault((stage, role, model), {})
+            for col, value in counts.items():
+                row[col] = row.get(col, 0.0) + value
+            due = time.monotonic() - self._last_flush >= USAGE_FLUSH_S
+        if due:
+            self.flush()
+
+    def flush(self) -> None:
+        """Write the pending usage counts, all in one transaction."""
+        sets = ", ".join(f"{c} = {c} + excluded.{c}" for c in USAGE_FIELDS)
+        sql = (f"INSERT INTO usage (stage, role, model, {', '.join(USAGE_FIELDS)}) "
+               f"VALUES (?, ?, ?, {', '.join('?' * len(USAGE_FIELDS))}) "
                f"ON CONFLICT (stage, role, model) DO UPDATE SET {sets}")
         with self._lock:
-            self._conn.execute(sql, (stage, role, model, *[counts[c] for c in cols]))
+            pending, self._pending = self._pending, {}
+            self._last_flush = time.monotonic()
+            if not pending or self._closed:
+                return
+            self._conn.execute("BEGIN IMMEDIATE")
+            self._conn.executemany(sql, [(*key, *[row.get(c, 0.0) for c in USAGE_FIELDS])
+                                         for key, row in pending.items()])
+            self._conn.execute("COMMIT")
 
     def usage_rows(self) -> list[dict[str, Any]]:
+        self.flush()
         with self._lock:
             cur = self._conn.execute(f"SELECT stage, role, model, {', '.join(USAGE_FIELDS)} FROM usage "
                                      "ORDER BY stage, role, model")
@@ -113,5 +135,7 @@ class ResponseCache:
             self._conn.execute("COMMIT")
 
     def close(self) -> None:
+        self.flush()
         with self._lock:
+            self._closed = True
             self._conn.close()

@@ -9,6 +9,7 @@ cached; usage is counted per (stage, role, model) in the workspace.
 from __future__ import annotations
 
 import asyncio
+import functools
 import json
 import logging
 import random
@@ -24,7 +25,15 @@ import litellm
 from pydantic import BaseModel, ValidationError
 
 from uri_core.llm.cache import ResponseCache, request_key
-from uri_core.llm.errors import FORMAT_ERROR, InvalidAnswerError, MissingCredentialsError, ProviderError
+from uri_core.llm.context import ContextLengthError, fit, is_context_error
+from uri_core.llm.errors import (
+    FORMAT_ERROR,
+    InvalidAnswerError,
+    LLMError,
+    MissingCredentialsError,
+    ProviderError,
+)
+from uri_core.llm.sim import PingAnswer, ping_messages
 from uri_core.settings import RoleModel, Settings
 
 log = logging.getLogger("uri.llm")
@@ -41,6 +50,10 @@ IN_PROCESS_PREFIXES = ("sim/", "local/")
 
 class AnswerRejected(ValueError):
     """Raised by a caller's check when a well-formed answer is wrong for the game (an illegal move...)."""
+
+
+class ContentFilterError(ProviderError):
+    """The provider's content filter refused the prompt or cut the answer."""
 
 
 @dataclass
@@ -67,13 +80,17 @@ class _Limiter:
 
     async def __aenter__(self) -> None:
         await self.sem.acquire()
-        if self.rps:
-            async with self._rate_lock:
-                now = time.monotonic()
-                wait = self._next_start - now
-                self._next_start = max(now, self._next_start) + 1.0 / self.rps
-            if wait > 0:
-                await asyncio.sleep(wait)
+        try:
+            if self.rps:
+                async with self._rate_lock:
+                    now = time.monotonic()
+                    wait = self._next_start - now
+                    self._next_start = max(now, self._next_start) + 1.0 / self.rps
+                if wait > 0:
+                    await asyncio.sleep(wait)
+        except BaseException:
+            self.sem.release()
+            raise
         self.in_flight += 1
         self.peak = max(self.peak, self.in_flight)
 
@@ -121,6 +138,12 @@ def extract_json(text: str) -> str:
     return text[start:end + 1] if 0 <= start < end else text
 
 
+@functools.cache
+def json_schema(model: type[BaseModel]) -> dict[str, Any]:
+    """The model's JSON schema, built once (pydantic rebuilds it on every call, ~0.5 ms)."""
+    return model.model_json_schema()
+
+
 def parse_answer(text: str, model: type[T]) -> T:
     return model.model_validate_json(extract_json(text))
 
@@ -152,7 +175,7 @@ class Gateway:
     def __init__(self, settings: Settings, domain: str, cache: ResponseCache | None = None) -> None:
         self.settings = settings
         self.domain = domain
-        self.cache = cache or ResponseCache(settings.workspace / "llm_cache.sqlite")
+        self.cache = cache or ResponseCache(settings.llm_cache_path)
         self.limiter = process_limiter(settings.concurrency, settings.requests_per_second)
         self._no_json_mode: set[str] = set()
         from uri_core.llm.providers import register_providers
@@ -162,6 +185,10 @@ class Gateway:
 
     def role_model(self, role: str) -> RoleModel:
         return self.settings.role(role, self.domain)
+
+    def _sim_key(self, model: str) -> dict[str, float] | None:
+        """The simulator's answers depend on its error rates, so they are part of its cache key."""
+        return self.settings.sim.answer_rates() if model.startswith("sim/") else None
 
     def check_credentials(self, roles: Iterable[str]) -> None:
         """Fail before any work when a role's model needs an API key that is not in the environment."""
@@ -180,10 +207,13 @@ class Gateway:
                                               stage=role)
 
     async def acomplete(self, *, stage: str, role: str, messages: list[dict[str, str]], response_model: type[T],
-                        seed: int | None = None, check: Callable[[T], None] | None = None) -> Answer[T]:
+                        seed: int | None = None, check: Callable[[T], None] | None = None,
+                        use_cache: bool = True, cut: str | None = None) -> Answer[T]:
+        """`cut` names a prompt section (e.g. "text") that may be cut at a paragraph boundary to fit the
+        model's context window; without it a prompt too long is refused with ContextLengthError."""
         rm = self.role_model(role)
         model = rm.model or ""
-        schema = response_model.model_json_schema()
+        schema = json_schema(response_model)
         messages = list(messages)
         last_value: T | None = None
         last_error = ""
@@ -191,18 +221,19 @@ class Gateway:
         for attempt in range(attempts):
             key = request_key(model=model, api_base=rm.api_base, messages=messages, schema=schema,
                               temperature=rm.temperature, seed=seed, prompt_version=self.settings.prompt_version,
-                              extra=rm.extra)
-            raw = self.cache.get(key)
+                              extra=rm.extra, sim=self._sim_key(model))
+            raw = self.cache.get(key) if use_cache else None
             if raw is not None:
                 self.cache.add_usage(stage, role, model, cache_hits=1)
             else:
-                raw = await self._send(stage, role, rm, messages, response_model, seed, key)
+                raw = await self._send(stage, role, rm, messages, response_model, seed, key, cut)
             try:
                 value = parse_answer(raw, response_model)
             except (ValidationError, ValueError) as err:
                 last_error = f"{FORMAT_ERROR}: {_short_error(err)}"
             else:
-                self.cache.put(key, model=model, stage=stage, answer=raw)
+                if use_cache:
+                    self.cache.put(key, model=model, stage=stage, answer=raw)
                 last_value = value
                 try:
                     if check is not None:
@@ -236,13 +267,30 @@ class Gateway:
     def usage(self) -> list[dict[str, Any]]:
         return self.cache.usage_rows()
 
+    async def aping(self, role: str) -> dict[str, Any]:
+        """One tiny uncached call to the role's model (uri doctor): does it answer, and how fast."""
+        start = time.monotonic()
+        error = None
+        try:
+            self.check_credentials([role])
+            answer = await self.acomplete(stage="doctor", role=role, messages=ping_messages(),
+                                          response_model=PingAnswer, use_cache=False)
+            if not answer.value.ok:
+                error = "answered, but not ok"
+        except LLMError as err:
+            error = str(err)
+        return {"role": role, "model": self.role_model(role).model, "answers": error is None,
+                "seconds": round(time.monotonic() - start, 3), "error": error}
+
     # ------------------------------------------------------------ sending, with retries
 
     async def _send(self, stage: str, role: str, rm: RoleModel, messages: list[dict[str, str]],
-                    response_model: type[BaseModel], seed: int | None, key: str) -> str:
+                    response_model: type[BaseModel], seed: int | None, key: str, cut: str | None = None) -> str:
         model = rm.model or ""
+        messages = fit(model, messages, max_tokens=rm.max_tokens, cut=cut, extra=rm.extra, stage=stage)
         kwargs: dict[str, Any] = dict(model=model, messages=messages, temperature=rm.temperature,
-                                      timeout=rm.timeout_s, num_retries=0, **rm.extra)
+                                      timeout=rm.timeout_s, num_retries=0,
+                                      **{k: v for k, v in rm.extra.items() if k != "max_input_tokens"})
         if seed is not None:
             kwargs["seed"] = seed
         if rm.api_base:
@@ -251,9 +299,10 @@ class Gateway:
             kwargs["max_tokens"] = rm.max_tokens
         if model not in self._no_json_mode:
             kwargs["response_format"] = {"type": "json_schema", "json_schema": {
-                "name": response_model.__name__, "schema": response_model.model_json_schema(), "strict": False}}
+                "name": response_model.__name__, "schema": json_schema(response_model), "strict": False}}
         s = self.settings
-        for attempt in range(s.max_retries + 1):
+        attempt = 0  # transient faults only: dropping JSON mode is no retry
+        while True:
             async with self.limiter:
                 try:
                     self.cache.add_usage(stage, role, model, calls=1)
@@ -268,8 +317,15 @@ class Gateway:
                         delay = max(delay, _retry_after(err) or 0.0)
                     log.warning("[%s] %s from %s, retry %d in %.2fs", stage, type(err).__name__, model,
                                 attempt + 1, delay)
+                except litellm.ContentPolicyViolationError as err:
+                    self.cache.add_usage(stage, role, model, failures=1)
+                    raise ContentFilterError(f"{model}'s content filter refused the prompt: {err}", stage=stage,
+                                             request_key=key) from err
                 except litellm.BadRequestError as err:
                     self.cache.add_usage(stage, role, model, failures=1)
+                    if is_context_error(err):
+                        raise ContextLengthError(f"the prompt is too long for {model}: {err}", stage=stage,
+                                                 request_key=key) from err
                     if "response_format" in kwargs and re.search(r"response_format|json", str(err), re.I):
                         log.warning("[%s] %s rejects JSON mode; asking for plain text", stage, model)
                         self._no_json_mode.add(model)
@@ -286,10 +342,13 @@ class Gateway:
                                         request_key=key) from err
                 else:
                     self._count_tokens(stage, role, model, response)
+                    if response.choices[0].finish_reason == "content_filter":
+                        raise ContentFilterError(f"{model}'s content filter withheld the answer", stage=stage,
+                                                 request_key=key)
                     content = response.choices[0].message.content
                     return content if isinstance(content, str) else json.dumps(content)
             await asyncio.sleep(delay)
-        raise AssertionError("unreachable")
+            attempt += 1
 
     def _count_tokens(self, stage: str, role: str, model: str, response: Any) -> None:
         usage = getattr(response, "usage", None)
@@ -302,6 +361,5 @@ class Gateway:
                              completion_tokens=getattr(usage, "completion_tokens", 0) or 0, cost=cost)
 
 
-def open_gateway(settings: Settings, domain: str, workspace: Path | None = None) -> Gateway:
-    cache = ResponseCache((workspace or settings.workspace) / "llm_cache.sqlite")
-    return Gateway(settings, domain, cache)
+def open_gateway(settings: Settings, domain: str) -> Gateway:
+    return Gateway(settings, domain, ResponseCache(settings.llm_cache_path))

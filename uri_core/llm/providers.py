@@ -1,4 +1,5 @@
-"""In-process providers registered with litellm: `sim/<domain>` (the offline simulator).
+"""In-process providers registered with litellm: `sim/<domain>` (the offline simulator) and
+`local/<model>` (llama.cpp, uri_core.llm.local).
 
 A real provider needs nothing here: litellm reaches it by its model string alone.
 """
@@ -7,11 +8,21 @@ from __future__ import annotations
 
 from typing import Any
 
+import httpx
 import litellm
 from litellm.llms.custom_llm import CustomLLM, CustomLLMError
 
 from uri_core.llm.sim import SimEngine, SimFault, count_tokens
 from uri_core.settings import Settings
+
+
+def _provider_error(fault: SimFault) -> Exception:
+    if fault.status_code == 429:
+        # Raised as litellm's own type so that the Retry-After header reaches the gateway.
+        headers = {"retry-after": f"{fault.retry_after:g}"} if fault.retry_after is not None else {}
+        response = httpx.Response(429, headers=headers, request=httpx.Request("POST", "http://sim.invalid"))
+        return litellm.RateLimitError(str(fault), llm_provider="sim", model="sim", response=response)
+    return CustomLLMError(fault.status_code, str(fault))
 
 
 class SimProvider(CustomLLM):
@@ -22,10 +33,13 @@ class SimProvider(CustomLLM):
     def _response(self, model: str, messages: list[dict[str, Any]], content: str) -> litellm.ModelResponse:
         prompt = sum(count_tokens(str(m.get("content", ""))) for m in messages)
         completion = count_tokens(content)
-        return litellm.ModelResponse(
+        response = litellm.ModelResponse(
             model=f"sim/{model}",
             choices=[{"index": 0, "finish_reason": "stop", "message": {"role": "assistant", "content": content}}],
             usage={"prompt_tokens": prompt, "completion_tokens": completion, "total_tokens": prompt + completion})
+        # A stamped cost spares litellm its model-price lookup (about half of its per-call overhead).
+        response._hidden_params["response_cost"] = 0.0
+        return response
 
     async def acompletion(self, model: str, messages: list, api_base: str, custom_prompt_dict: dict,
                           model_response: Any, print_verbose: Any, encoding: Any, api_key: Any, logging_obj: Any,
@@ -35,7 +49,7 @@ class SimProvider(CustomLLM):
         try:
             content = await self.engine.answer(model, messages, optional_params.get("seed"))
         except SimFault as fault:
-            raise CustomLLMError(fault.status_code, str(fault)) from fault
+            raise _provider_error(fault) from fault
         except ValueError as err:
             raise CustomLLMError(400, str(err)) from err
         return self._response(model, messages, content)
@@ -47,7 +61,7 @@ class SimProvider(CustomLLM):
         try:
             content = self.engine.answer_sync(model, messages, optional_params.get("seed"))
         except SimFault as fault:
-            raise CustomLLMError(fault.status_code, str(fault)) from fault
+            raise _provider_error(fault) from fault
         except ValueError as err:
             raise CustomLLMError(400, str(err)) from err
         return self._response(model, messages, content)
@@ -65,4 +79,7 @@ def register_providers(settings: Settings) -> SimEngine:
     """(Re)register the simulated provider with these settings' error rates, faults and seed."""
     engine = SimEngine(settings.sim, settings.seed)
     _set_provider("sim", SimProvider(engine))
+    if not any(p["provider"] == "local" for p in litellm.custom_provider_map):
+        from uri_core.llm.local import LocalProvider
+        _set_provider("local", LocalProvider())
     return engine

@@ -17,11 +17,14 @@ import threading
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
+from pydantic import BaseModel
+
 from uri_core.llm.errors import FORMAT_ERROR
 from uri_core.settings import SimSettings
 
 _HEADING = re.compile(r"^# Task: (?P<role>[a-z_]+)\b", re.MULTILINE)
-_SECTION = re.compile(r"<(?P<tag>[a-z_]+)>\n?(?P<body>.*?)\n?</(?P=tag)>", re.DOTALL)
+# A section is a tag alone on its line, the body, and the closing tag alone on its line.
+_SECTION = re.compile(r"^<(?P<tag>[a-z_]+)>\n(?P<body>.*?)\n</(?P=tag)>$", re.DOTALL | re.MULTILINE)
 
 
 class SimFault(Exception):
@@ -88,6 +91,21 @@ def count_tokens(text: str) -> int:
     return max(1, len(text) // 4)
 
 
+PING_ROLE = "ping"
+FAULTS = ("malformed", "error", "rate_limit", "stall", "drop")
+
+
+class PingAnswer(BaseModel):
+    ok: bool
+
+
+def ping_messages() -> list[dict[str, str]]:
+    """A tiny request every model can answer and the simulator answers itself (uri doctor)."""
+    return [{"role": "system", "content": "You answer in pure JSON only."},
+            {"role": "user", "content": f"# Task: {PING_ROLE}\n\nReply with exactly this JSON object: "
+                                        '{"ok": true}'}]
+
+
 class SimEngine:
     """Turns a chat request into an answer string, with faults. Shared by the litellm provider and sim-server."""
 
@@ -106,21 +124,50 @@ class SimEngine:
             self._responders[domain] = load_domain(domain).sim_responder()
         return self._responders[domain]
 
-    def _fault(self, rate: float) -> bool:
-        if not rate:
-            return False
+    def draw_fault(self) -> str | None:
+        """One draw per call: which fault (one of FAULTS) to inject, or None."""
+        rates = [getattr(self.sim, f"{'exception' if f == 'error' else f}_rate") for f in FAULTS]
+        if not any(rates):
+            return None
         with self._faults_lock:
-            return self._faults.random() < rate
+            u = self._faults.random()
+        for fault, rate in zip(FAULTS, rates, strict=True):
+            if u < rate:
+                return fault
+            u -= rate
+        return None
+
+    def content(self, domain: str, messages: list[dict[str, Any]], seed: int | None) -> str:
+        """The clean answer: a function of the request, the seed and the engine's base seed only."""
+        request = parse_request(messages, seed)
+        if request.role == PING_ROLE:
+            return json.dumps({"ok": True})
+        rng = request_rng(self.base_seed, domain, request)
+        return json.dumps(self.responder(domain).respond(request, rng, self.sim), ensure_ascii=False)
+
+    def fault_error(self, fault: str | None) -> SimFault | None:
+        """The error an in-process call reports for a fault (stalls and drops surface as the client sees them)."""
+        if fault == "error":
+            return SimFault(500, "simulated provider fault")
+        if fault == "rate_limit":
+            return SimFault(429, "simulated rate limit", retry_after=self.sim.retry_after_s)
+        if fault == "stall":
+            return SimFault(408, "simulated stall: no answer before the timeout")
+        if fault == "drop":
+            return SimFault(503, "simulated dropped connection")
+        return None
+
+    @staticmethod
+    def truncate(answer: str) -> str:
+        return answer[: max(1, len(answer) // 2)]
 
     def answer_sync(self, domain: str, messages: list[dict[str, Any]], seed: int | None) -> str:
-        if self._fault(self.sim.exception_rate):
-            raise SimFault(500, "simulated provider fault")
-        request = parse_request(messages, seed)
-        rng = request_rng(self.base_seed, domain, request)
-        answer = json.dumps(self.responder(domain).respond(request, rng, self.sim), ensure_ascii=False)
-        if self._fault(self.sim.malformed_rate):
-            return answer[: max(1, len(answer) // 2)]
-        return answer
+        fault = self.draw_fault()
+        error = self.fault_error(fault)
+        if error is not None:
+            raise error
+        answer = self.content(domain, messages, seed)
+        return self.truncate(answer) if fault == "malformed" else answer
 
     async def answer(self, domain: str, messages: list[dict[str, Any]], seed: int | None) -> str:
         if self.sim.latency_s:

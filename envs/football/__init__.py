@@ -1,0 +1,112 @@
+"""Google Research Football 11 vs 11 (paper section 6.1, appendices B, E, F.4) as a uri Domain."""
+
+from __future__ import annotations
+
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from envs.football import state as S
+from envs.football.rules import RandomPlayer, RuleBasedAI
+from uri_core.domain import Domain, IllegalAction, SimInfo
+
+_HERE = Path(__file__).parent
+ENV_ID = "uri/GRF11v11-v0"
+INITIAL_STATES = _HERE / "data" / "initial_states.parquet"
+# The built-in AI's levels: the paper's public code's difficulties and GRF's stock scenarios.
+LEVELS: dict[str, dict[str, Any]] = {
+    "paper-easy": {"scenario": "11_vs_11_stochastic", "difficulty": 0.01},
+    "paper-medium": {"scenario": "11_vs_11_stochastic", "difficulty": 0.05},
+    "paper-hard": {"scenario": "11_vs_11_stochastic", "difficulty": 0.25},
+    "stock-easy": {"scenario": "11_vs_11_easy_stochastic"},     # 0.05
+    "stock-medium": {"scenario": "11_vs_11_stochastic"},        # 0.6
+    "stock-hard": {"scenario": "11_vs_11_hard_stochastic"},     # 0.95
+}
+
+__all__ = ["ENV_ID", "LEVELS", "FootballDomain", "RuleBasedAI", "RandomPlayer"]
+
+
+def _register() -> None:
+    import gymnasium
+
+    if ENV_ID not in gymnasium.registry:
+        gymnasium.register(ENV_ID, entry_point="envs.football.env:GRFEnv")
+
+
+_register()
+
+
+class FootballDomain(Domain):
+    name = "football"
+    n_actions = S.N_ACTIONS
+    state_dim = S.STATE_DIM
+
+    @cached_property
+    def sim_info(self) -> SimInfo:
+        return SimInfo.load(_HERE / "sim_info.yaml")
+
+    def book_path(self) -> Path:
+        return _HERE / "book"
+
+    def state_text(self, state: dict[str, Any]) -> str:
+        return S.to_text(state)
+
+    def action_text(self, action: int) -> str:
+        return f"{action} (action_{S.ACTION_NAMES[action]})"
+
+    def initial_states(self, n: int, seed: int) -> list[dict[str, Any]]:
+        """`n` states drawn (with replacement beyond the stored count) from the rule-based AI's matches
+        against the hard built-in AI, stored in data/initial_states.parquet."""
+        if n < 0:
+            raise ValueError(f"n must be >= 0, got {n}")
+        from envs.football.collect import load_states
+
+        pool = load_states(INITIAL_STATES)
+        rng = np.random.default_rng(seed)
+        idx = rng.choice(len(pool), size=n, replace=n > len(pool))
+        return [pool[int(i)] for i in idx]
+
+    def state_vector(self, state: dict[str, Any]) -> np.ndarray:
+        return S.to_vector(state)
+
+    def legal_actions(self, state: dict[str, Any]) -> list[int]:
+        return list(range(S.N_ACTIONS))
+
+    def is_terminal(self, state: dict[str, Any]) -> bool:
+        return int(state["step"]) >= S.MATCH_STEPS
+
+    def check_action(self, state: dict[str, Any], action: int) -> None:
+        if not isinstance(action, int | np.integer) or isinstance(action, bool) or not 0 <= action < S.N_ACTIONS:
+            raise IllegalAction(f"action must be an integer 0..{S.N_ACTIONS - 1} (the default 19 actions), "
+                                f"got {action!r}")
+
+    def check_next_state(self, state: dict[str, Any], action: int, next_state: dict[str, Any]) -> dict[str, Any]:
+        return S.check_transition(S.canonical(state), int(action), next_state)
+
+    def make_env(self, opponent: Any = "paper-medium", **kwargs: Any):
+        """The GRF env against the built-in AI at `opponent`, a name of LEVELS (or scenario=/difficulty=)."""
+        from envs.football.env import GRFEnv
+
+        if isinstance(opponent, str) and opponent in LEVELS:
+            kwargs = {**LEVELS[opponent], **kwargs}
+        elif opponent not in (None, "builtin"):
+            raise ValueError(f"football plays the built-in AI; opponent must be one of {list(LEVELS)}, got {opponent!r}")
+        return GRFEnv(**kwargs)
+
+    def opponents(self) -> dict[str, Any]:
+        def llm_agent(gateway: Any, **_: Any):
+            from envs.football.players import LLMAgentPlayer
+            return LLMAgentPlayer(gateway, self)
+
+        def llm_rag(gateway: Any, knowledge: Any, embedder: Any, **_: Any):
+            from envs.football.players import LLMAgentPlayer
+            return LLMAgentPlayer(gateway, self, knowledge=knowledge, embedder=embedder)
+
+        return {"random": lambda **_: RandomPlayer(), "rule-based": lambda **_: RuleBasedAI(),
+                "llm-agent": llm_agent, "llm-rag": llm_rag}
+
+    def sim_responder(self):
+        from envs.football.sim import FootballResponder
+        return FootballResponder()

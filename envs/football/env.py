@@ -1,0 +1,106 @@
+"""`uri/GRF11v11-v0`: Google Research Football 11 vs 11 as a gymnasium env over GRF's core FootballEnv.
+
+GRF's own gym wrappers break under gym 0.26, so this wraps `gfootball.env.football_env.FootballEnv(config)`
+directly. The learner is the left team's active player; the right team is GRF's built-in AI at the
+scenario's difficulty, or at `difficulty` when given. Observations are the imaginary state's vector;
+`info` carries the state dict ("state") and GRF's raw observation ("raw").
+"""
+
+from __future__ import annotations
+
+import sys
+import types
+from typing import Any
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+
+from envs.football.state import N_ACTIONS, STATE_DIM, from_raw, to_vector
+
+SCENARIOS = ("11_vs_11_easy_stochastic", "11_vs_11_stochastic", "11_vs_11_hard_stochastic")
+_CUSTOM_LEVEL = "uri_custom_difficulty"
+
+
+def _install_custom_level() -> None:
+    """A GRF scenario module that builds the config's `uri_base_level` and then sets the built-in AI's
+    difficulty to the config's `uri_difficulty` (GRF reads scenarios only as modules of gfootball.scenarios)."""
+    name = f"gfootball.scenarios.{_CUSTOM_LEVEL}"
+    if name in sys.modules:
+        return
+    import importlib
+
+    def build_scenario(builder: Any) -> None:
+        config = builder._config
+        base = importlib.import_module(f"gfootball.scenarios.{config['uri_base_level']}")
+        base.build_scenario(builder)
+        builder.config().right_team_difficulty = float(config["uri_difficulty"])
+
+    module = types.ModuleType(name)
+    module.build_scenario = build_scenario  # type: ignore[attr-defined]
+    sys.modules[name] = module
+
+
+class GRFEnv(gymnasium.Env):
+    metadata = {"render_modes": []}
+
+    def __init__(self, scenario: str = "11_vs_11_stochastic", difficulty: float | None = None,
+                 max_steps: int | None = None) -> None:
+        if scenario not in SCENARIOS:
+            raise ValueError(f"unknown scenario {scenario!r}; choose one of {list(SCENARIOS)}")
+        if difficulty is not None and not 0.0 <= difficulty <= 1.0:
+            raise ValueError(f"difficulty must lie in [0, 1], got {difficulty}")
+        if max_steps is not None and max_steps < 1:
+            raise ValueError(f"max_steps must be positive, got {max_steps}")
+        try:
+            from gfootball.env import config as gf_config
+            from gfootball.env import football_env
+        except ImportError as exc:  # pragma: no cover - depends on the machine
+            raise ImportError("gfootball is not installed; run `make setup-football`") from exc
+        values: dict[str, Any] = {"players": ["agent:left_players=1"], "action_set": "default",
+                                  "real_time": False, "render": False, "write_video": False,
+                                  "dump_full_episodes": False, "dump_scores": False, "level": scenario}
+        if difficulty is not None:
+            _install_custom_level()
+            values.update(level=_CUSTOM_LEVEL, uri_base_level=scenario, uri_difficulty=difficulty)
+        self.scenario, self.difficulty, self.max_steps = scenario, difficulty, max_steps
+        self._config = gf_config.Config(values)
+        self._env = football_env.FootballEnv(self._config)
+        self.action_space = spaces.Discrete(N_ACTIONS)
+        self.observation_space = spaces.Box(-1.0, 1.0, shape=(STATE_DIM,), dtype=np.float32)
+        self._steps = 0
+        self._raw: dict[str, Any] | None = None
+
+    def _observe(self, raw: list[dict[str, Any]]) -> tuple[np.ndarray, dict[str, Any]]:
+        self._raw = raw[0]
+        state = from_raw(self._raw)
+        return to_vector(state), {"state": state, "raw": self._raw}
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        engine_seed = int(self.np_random.integers(0, 2**31 - 1))
+        # the engine seed and the kick-off side (GRF alternates it by episode number) both follow the seed
+        self._config._values["game_engine_random_seed"] = engine_seed
+        self._config._values["episode_number"] = engine_seed % 2 - 1
+        self._steps = 0
+        return self._observe(self._env.reset())
+
+    def step(self, action: Any):
+        if not self.action_space.contains(action):
+            raise ValueError(f"action must be an integer in 0..{N_ACTIONS - 1}, got {action!r}")
+        raw, reward, done, gf_info = self._env.step(int(action))
+        self._steps += 1
+        obs, info = self._observe(raw)
+        info["score_reward"] = float(gf_info.get("score_reward", reward))
+        truncated = self.max_steps is not None and self._steps >= self.max_steps and not done
+        return obs, float(np.asarray(reward).reshape(-1)[0]), bool(done), bool(truncated), info
+
+    def close(self) -> None:
+        if getattr(self, "_env", None) is not None:
+            self._env.close()
+            self._env = None
+
+
+def register() -> None:
+    if "uri/GRF11v11-v0" not in gymnasium.registry:
+        gymnasium.register("uri/GRF11v11-v0", entry_point="envs.football.env:GRFEnv")

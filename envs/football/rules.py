@@ -1,0 +1,173 @@
+"""A rule-based AI for GRF, in the spirit of the Kaggle competition's rule agents: small named situation
+rules (when it fits -> what it does), tried in order. It plays from GRF's raw observation where one is at
+hand, else from the imaginary state (zone centres stand in for coordinates)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from envs.football.state import ACTION_NAMES, N_ACTIONS, zone_centre
+from uri_core.domain import Opponent
+
+A = {name: i for i, name in enumerate(ACTION_NAMES)}
+# movement action for each 45-degree sector, counter-clockwise from east, GRF's y pointing down
+_SECTOR_ACTION = (A["right"], A["top_right"], A["top"], A["top_left"], A["left"], A["bottom_left"],
+                  A["bottom"], A["bottom_right"])
+_MODE_NAMES = ("Normal", "KickOff", "GoalKick", "FreeKick", "Corner", "ThrowIn", "Penalty")
+
+
+@dataclass
+class View:
+    """What the rules look at, in GRF coordinates (x towards the right goal, y downwards)."""
+
+    me: tuple[float, float]
+    role: str
+    ball: tuple[float, float]
+    ball_team: int                 # 0 nobody, 1 us (left), 2 them (right)
+    i_own_ball: bool
+    teammates: list[tuple[float, float]]
+    opponents: list[tuple[float, float]]
+    mode: str
+    sprinting: bool
+    dribbling: bool
+
+    @classmethod
+    def from_raw(cls, obs: dict[str, Any]) -> View:
+        active = int(obs["active"])
+        me = (float(obs["left_team"][active][0]), float(obs["left_team"][active][1]))
+        team = int(obs["ball_owned_team"])
+        sticky = obs["sticky_actions"]
+        return cls(me=me, role="Goalkeeper" if int(obs["left_team_roles"][active]) == 0 else "Outfield",
+                   ball=(float(obs["ball"][0]), float(obs["ball"][1])), ball_team=0 if team < 0 else team + 1,
+                   i_own_ball=team == 0 and int(obs["ball_owned_player"]) == active,
+                   teammates=[(float(p[0]), float(p[1])) for i, p in enumerate(obs["left_team"]) if i != active],
+                   opponents=[(float(p[0]), float(p[1])) for p in obs["right_team"]],
+                   mode=_MODE_NAMES[int(obs["game_mode"])], sprinting=bool(sticky[8]), dribbling=bool(sticky[9]))
+
+    @classmethod
+    def from_state(cls, state: dict[str, Any]) -> View:
+        active = state["active_player"]
+        pos = {i: zone_centre(state[f"player_{i}"]["zone"]) for i in range(22)}
+        return cls(me=pos[active], role=state["active_player_role"], ball=zone_centre(state["ball_zone"]),
+                   ball_team=state["ball_ownership"], i_own_ball=state["ball_ownership_player"] == active,
+                   teammates=[pos[i] for i in range(11) if i != active], opponents=[pos[i] for i in range(11, 22)],
+                   mode=state["game_mode"], sprinting="Sprint" in state["sticky_actions"],
+                   dribbling="Dribble" in state["sticky_actions"])
+
+
+def move_towards(src: tuple[float, float], dst: tuple[float, float]) -> int:
+    dx, dy = dst[0] - src[0], dst[1] - src[1]
+    if math.hypot(dx, dy) < 1e-6:
+        return A["idle"]
+    angle = math.degrees(math.atan2(-dy, dx)) % 360.0
+    return _SECTOR_ACTION[int(((angle + 22.5) % 360.0) // 45.0)]
+
+
+def _dist(a: tuple[float, float], b: tuple[float, float]) -> float:
+    return math.hypot(a[0] - b[0], a[1] - b[1])
+
+
+def _pressed(v: View, radius: float = 0.07) -> bool:
+    """An opponent close by and goal-side of the player."""
+    return any(_dist(v.me, o) < radius and o[0] > v.me[0] - 0.01 for o in v.opponents)
+
+
+def _space_ahead(v: View) -> bool:
+    return not any(0 < o[0] - v.me[0] < 0.2 and abs(o[1] - v.me[1]) < 0.1 for o in v.opponents)
+
+
+@dataclass(frozen=True)
+class Rule:
+    name: str
+    when: Callable[[View], bool]
+    then: Callable[[View], int]
+    doc: str
+
+
+_GOAL = (1.0, 0.0)
+
+
+def _run(v: View, target: tuple[float, float], sprint: bool) -> int:
+    if sprint and not v.sprinting:
+        return A["sprint"]
+    if not sprint and v.sprinting:
+        return A["release_sprint"]
+    return move_towards(v.me, target)
+
+
+RULES: tuple[Rule, ...] = (
+    # set pieces: only the taker's actions matter, the others keep their shape
+    Rule("penalty_kick", lambda v: v.mode == "Penalty" and v.ball_team != 2, lambda v: A["shot"],
+         "a penalty for us: shoot"),
+    Rule("corner_cross", lambda v: v.mode == "Corner" and v.ball_team != 2, lambda v: A["high_pass"],
+         "a corner for us: cross high into the box"),
+    Rule("free_kick_shot", lambda v: v.mode == "FreeKick" and v.ball_team != 2 and v.me[0] > 0.6,
+         lambda v: A["shot"], "a free kick within shooting range: shoot"),
+    Rule("free_kick_pass", lambda v: v.mode == "FreeKick" and v.ball_team != 2, lambda v: A["long_pass"],
+         "a free kick far from goal: play it long"),
+    Rule("restart_short", lambda v: v.mode in ("KickOff", "GoalKick", "ThrowIn") and v.ball_team != 2,
+         lambda v: A["short_pass"], "kick-off, goal kick or throw-in for us: keep it short and safe"),
+    # goalkeeper
+    Rule("keeper_clearance", lambda v: v.i_own_ball and v.role == "Goalkeeper", lambda v: A["long_pass"],
+         "the goalkeeper has the ball: clear it long"),
+    # attack
+    Rule("shoot_in_box", lambda v: v.i_own_ball and v.me[0] > 0.7 and abs(v.me[1]) < 0.25,
+         lambda v: A["shot"], "in the opponent's penalty area with the ball: shoot"),
+    Rule("clear_from_own_box", lambda v: v.i_own_ball and v.me[0] < -0.7 and _pressed(v),
+         lambda v: A["long_pass"], "pressed in our own box: clear long"),
+    Rule("pass_under_pressure", lambda v: v.i_own_ball and _pressed(v) and v.me[0] < 0.6,
+         lambda v: A["short_pass"], "an opponent closes in: pass to the nearest teammate in our direction"),
+    Rule("cut_inside", lambda v: v.i_own_ball and v.me[0] > 0.55 and abs(v.me[1]) > 0.2,
+         lambda v: _run(v, (0.9, 0.0), sprint=False), "wide near the box: cut inside towards goal"),
+    Rule("dribble_forward", lambda v: v.i_own_ball,
+         lambda v: _run(v, (v.me[0] + 0.2, v.me[1] * 0.8), sprint=_space_ahead(v)),
+         "the ball and nothing better: run at goal, sprinting when there is space"),
+    # defence
+    Rule("chase_ball", lambda v: v.ball_team != 1,
+         lambda v: _run(v, v.ball, sprint=_dist(v.me, v.ball) > 0.05), "they have the ball or it is loose: go to it"),
+    Rule("support_run", lambda v: True, lambda v: _run(v, (min(v.ball[0] + 0.15, 0.85), v.me[1]), sprint=False),
+         "a teammate has the ball: move up in support"),
+)
+
+
+def decide(v: View) -> tuple[int, str]:
+    for rule in RULES:
+        if rule.when(v):
+            return rule.then(v), rule.name
+    return A["idle"], "idle"  # pragma: no cover - the last rule always fits
+
+
+class RuleBasedAI(Opponent):
+    """The project's rule-based player: the first named rule whose situation fits decides the action."""
+
+    name = "rule-based"
+
+    def act(self, state: dict[str, Any], rng: np.random.Generator) -> int:
+        return decide(View.from_state(state))[0]
+
+    def act_raw(self, obs: dict[str, Any], rng: np.random.Generator) -> int:
+        return decide(View.from_raw(obs))[0]
+
+
+class RandomPlayer(Opponent):
+    name = "random"
+
+    def act(self, state: dict[str, Any], rng: np.random.Generator) -> int:
+        return int(rng.integers(N_ACTIONS))
+
+
+def overrides(state: dict[str, Any]) -> bool:
+    """Appendix B.3's low-level control: the rule-based AI replaces the learned action exactly when the game
+    is at a set piece (game mode not Normal), or when the ball is not ours and lies within one zone of the
+    active player (the in-zone duel that zone-level decisions cannot resolve)."""
+    if state["game_mode"] != "Normal":
+        return True
+    me = state[f"player_{state['active_player']}"]["zone"]
+    ball = state["ball_zone"]
+    return state["ball_ownership"] != 1 and max(abs(me[0] - ball[0]), abs(me[1] - ball[1])) <= 1
+

@@ -1,0 +1,159 @@
+"""Tic-Tac-Toe (paper section 6.1, appendices A, D, F.3) as a uri Domain."""
+
+from __future__ import annotations
+
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from envs.tictactoe import game
+from envs.tictactoe.env import ENV_ID, TicTacToeEnv, register
+from envs.tictactoe.players import LLMAgentPlayer, MinimaxNoisePlayer, MinimaxPlayer, RandomPlayer
+from uri_core.domain import Domain, IllegalAction, InvalidState, Opponent, SimInfo
+
+register()
+
+_HERE = Path(__file__).parent
+_ENV_KWARGS = ("illegal", "illegal_reward", "render_mode")
+
+__all__ = ["ENV_ID", "TicTacToeDomain", "TicTacToeEnv", "RandomPlayer", "MinimaxPlayer", "MinimaxNoisePlayer",
+           "LLMAgentPlayer"]
+
+
+class TicTacToeDomain(Domain):
+    name = "tictactoe"
+    n_actions = 9
+    state_dim = 28  # one-hot of each cell (empty, X, O) and 1.0 when X is to move
+
+    @cached_property
+    def sim_info(self) -> SimInfo:
+        return SimInfo.load(_HERE / "sim_info.yaml")
+
+    def book_path(self) -> Path:
+        return _HERE / "book" / "tictactoe.md"
+
+    def state_text(self, state: dict[str, Any]) -> str:
+        board, turn = self._parse(state)
+        mark = "X" if turn == game.X else "O"
+        return (f"Board (cells 0-8, row by row):\n{game.grid_text(board)}\n"
+                f"board: {list(board)}\nplayer_turn: {turn} ({mark} to move)\n"
+                f"available positions: {game.empty_cells(board)}")
+
+    def action_text(self, action: int) -> str:
+        return f"place a mark in cell {action}"
+
+    # ------------------------------------------------------------------ imaginary MDP
+    def initial_states(self, n: int, seed: int) -> list[dict[str, Any]]:
+        if n < 0:
+            raise ValueError(f"n must be >= 0, got {n}")
+        return [game.make_state((0,) * 9, game.X) for _ in range(n)]
+
+    def state_vector(self, state: dict[str, Any]) -> np.ndarray:
+        board, turn = self._parse(state)
+        vec = np.zeros(self.state_dim, dtype=np.float32)
+        for i, v in enumerate(board):
+            vec[i * 3 + v] = 1.0
+        vec[27] = 1.0 if turn == game.X else 0.0
+        return vec
+
+    def legal_actions(self, state: dict[str, Any]) -> list[int]:
+        board, _ = self._parse(state)
+        return [] if game.is_over(board) else game.empty_cells(board)
+
+    def is_terminal(self, state: dict[str, Any]) -> bool:
+        return game.is_over(self._parse(state)[0])
+
+    def check_action(self, state: dict[str, Any], action: int) -> None:
+        board, _ = self._parse(state)
+        if isinstance(action, bool) or not isinstance(action, int | np.integer):
+            raise IllegalAction(f"action must be an integer cell 0-8, got {action!r}")
+        if not 0 <= action <= 8:
+            raise IllegalAction(f"action {action} is outside the board (cells 0-8)")
+        if game.is_over(board):
+            raise IllegalAction("the game is already over; no move is legal")
+        if board[action] != game.EMPTY:
+            raise IllegalAction(f"cell {action} is occupied by {'X' if board[action] == 1 else 'O'}; "
+                                f"empty cells are {game.empty_cells(board)}")
+
+    def check_next_state(self, state: dict[str, Any], action: int, next_state: dict[str, Any]) -> dict[str, Any]:
+        board, turn = self._parse(state)
+        try:
+            self.check_action(state, action)
+        except IllegalAction as err:
+            raise InvalidState(f"no next state for an illegal action: {err}") from err
+        try:
+            nxt, nturn = game.parse_state(next_state)
+        except ValueError as err:
+            raise InvalidState(f"next_state: {err}") from err
+        opp = game.other(turn)
+        mover, other = ("X", "O") if turn == game.X else ("O", "X")
+        if nxt[action] != turn:
+            raise InvalidState(f"cell {action} (the action) must hold {mover}'s mark, it holds {nxt[action]}")
+        changed = [i for i in range(9) if board[i] != game.EMPTY and nxt[i] != board[i]]
+        if changed:
+            raise InvalidState(f"earlier marks changed at cells {changed}")
+        extra_own = [i for i in range(9) if i != action and board[i] == game.EMPTY and nxt[i] == turn]
+        if extra_own:
+            raise InvalidState(f"{mover} gets one mark per move, but the next state adds {mover} marks at {extra_own}")
+        replies = [i for i in range(9) if board[i] == game.EMPTY and nxt[i] == opp]
+        after = game.place(board, action, turn)
+        if game.is_over(after):
+            if replies:
+                raise InvalidState(f"the game ends with {mover}'s move at {action}, but {other} replies at {replies}")
+            return game.make_state(after, opp)
+        if not replies:
+            raise InvalidState(f"the game is not over after {mover}'s move at {action}: {other}'s reply is missing")
+        if len(replies) > 1:
+            raise InvalidState(f"{other} replies once, but the next state adds {other} marks at {replies}")
+        if game.is_over(nxt):
+            return game.make_state(nxt, turn)
+        if nturn != turn:
+            raise InvalidState(f"player_turn must be {turn} ({mover} to move again), got {nturn}")
+        return game.make_state(nxt, turn)
+
+    def _parse(self, state: dict[str, Any]) -> tuple[game.Board, int]:
+        try:
+            return game.parse_state(state)
+        except ValueError as err:
+            raise InvalidState(f"state: {err}") from err
+
+    # ------------------------------------------------------------------ the real game
+    def opponents(self) -> dict[str, Any]:
+        def llm_agent(gateway: Any = None, **_: Any) -> Opponent:
+            if gateway is None:
+                raise ValueError("llm-agent needs a gateway")
+            return LLMAgentPlayer(gateway, self)
+
+        def llm_rag(gateway: Any = None, knowledge: Any = None, embedder: Any = None, **_: Any) -> Opponent:
+            if gateway is None or knowledge is None or embedder is None:
+                raise ValueError("llm-rag needs a gateway, a list of Knowledge records and an embedder")
+            return LLMAgentPlayer(gateway, self, knowledge=[k for k in knowledge if k.kind == "policy"],
+                                  embedder=embedder)
+
+        return {"random": lambda **_: RandomPlayer(), "minimax": lambda **_: MinimaxPlayer(),
+                "minimax-noise": lambda eps=0.3, **_: MinimaxNoisePlayer(eps),
+                "llm-agent": llm_agent, "llm-rag": llm_rag}
+
+    def make_env(self, opponent: str | Opponent = "random", **kwargs: Any) -> TicTacToeEnv:
+        env_kwargs = {k: kwargs.pop(k) for k in _ENV_KWARGS if k in kwargs}
+        if isinstance(opponent, str):
+            factories = self.opponents()
+            if opponent not in factories:
+                raise ValueError(f"unknown opponent {opponent!r}; known: {', '.join(factories)}")
+            opponent = factories[opponent](**kwargs)
+        return TicTacToeEnv(opponent=opponent, **env_kwargs)
+
+    def exact_outcome(self, player: Opponent, opponent: Opponent) -> tuple[float, float, float] | None:
+        from envs.tictactoe.exact import exact_outcome
+        return exact_outcome(player, opponent)
+
+    def generate_tutorial(self, gateway: Any, out: Path, **kwargs: Any) -> dict[str, Any]:
+        """Appendix A.2's tutorial from minimax games, written through the gateway (see tutorial.py)."""
+        from envs.tictactoe.tutorial import generate
+        return generate(gateway, self, out, **kwargs)
+
+    def sim_responder(self):
+        from envs.tictactoe.sim import TicTacToeResponder
+        return TicTacToeResponder()

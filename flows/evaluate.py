@@ -1,0 +1,102 @@
+"""Evaluation flow: the trained policy and the behaviour it learned from against every built-in opponent.
+
+Two rows per opponent for the learned policy: its last checkpoint, and the mean of its best 3
+checkpoints against that opponent (the paper's figure; labelled as such, since choosing checkpoints
+by their evaluation score flatters the result). Exact where both move distributions are known,
+matches otherwise.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+from prefect import flow, get_run_logger, task
+from prefect.artifacts import create_markdown_artifact
+
+from flows.common import settings_for, Runtime, markdown_table, runtime
+from flows.reports import plot_evaluation, write_json
+from uri_core.domain import Opponent
+from uri_core.evaluate import evaluate, exact_match, load_player
+from uri_core.rehearse.behaviour import BehaviourPlayer
+from uri_core.rehearse.retrieve import Retriever
+from uri_core.rehearse.rollout import Rehearsal
+from uri_core.schemas import MatchResult
+from uri_core.settings import Settings
+
+LAST = "uri (last checkpoint)"
+BEST = "uri (mean of best {k} checkpoints, selected on this score)"
+BEHAVIOUR = "llm-behaviour (the data's policy)"
+
+
+def opponent_player(rt: Runtime, name: str) -> Opponent:
+    return load_player(rt.domain, name, gateway=rt.gateway, knowledge=rt.store.knowledge(), embedder=rt.embedder)
+
+
+def behaviour_player(rt: Runtime, settings: Settings) -> BehaviourPlayer:
+    retriever = Retriever(rt.store, rt.embedder, settings.rehearse.retrieval, settings.rehearse.n_ret)
+    return BehaviourPlayer(Rehearsal(rt.domain, rt.gateway, retriever, settings))
+
+
+@task(task_run_name="evaluate {label} vs {opponent}", retries=1)
+def match_task(domain: str, settings: Settings, label: str, policy: str, opponent: str) -> MatchResult:
+    """`policy` is a checkpoint path, or 'behaviour' for the LLM policy the data came from."""
+    rt = runtime(domain, settings)
+    player = behaviour_player(rt, settings) if policy == "behaviour" else load_player(rt.domain, policy)
+    opp = opponent_player(rt, opponent)
+    result = exact_match(rt.domain, player, opp)
+    if result is None:
+        result = evaluate(rt.domain, player, opp, games=settings.evaluate.games, seed=settings.seed)
+    return result.model_copy(update={"policy": label})
+
+
+def mean_result(label: str, results: list[MatchResult]) -> MatchResult:
+    n = len(results)
+    win, draw, loss = (sum(getattr(r, f) for r in results) / n for f in ("win", "draw", "loss"))
+    return MatchResult(policy=label, opponent=results[0].opponent, win=win, draw=draw, loss=loss, net=win - loss,
+                       games=sum(r.games for r in results), exact=all(r.exact for r in results),
+                       extra={"checkpoints": float(n)})
+
+
+def run_evaluate(domain: str, settings: Settings, checkpoints: list[str], include_behaviour: bool = True,
+                 ) -> list[dict[str, Any]]:
+    log = get_run_logger()
+    rt = runtime(domain, settings)
+    started = time.perf_counter()
+    if not checkpoints:
+        raise RuntimeError("no policy checkpoints to evaluate: run the introspect stage first")
+    opponents = list(rt.domain.opponents())
+    futures = {(cp, opp): match_task.submit(domain, settings, Path(cp).stem, cp, opp)
+               for cp in checkpoints for opp in opponents}
+    behaviour = {opp: match_task.submit(domain, settings, BEHAVIOUR, "behaviour", opp) for opp in opponents} \
+        if include_behaviour else {}
+    rows: list[MatchResult] = []
+    k = settings.evaluate.best_k
+    for opp in opponents:
+        per_cp = [futures[(cp, opp)].result() for cp in checkpoints]
+        rows.append(per_cp[-1].model_copy(update={"policy": LAST}))
+        best = sorted(per_cp, key=lambda r: r.net, reverse=True)[:k]
+        rows.append(mean_result(BEST.format(k=len(best)), best))
+        if opp in behaviour:
+            rows.append(behaviour[opp].result())
+    table = [{"policy": r.policy, "opponent": r.opponent, "win": round(r.win, 4), "draw": round(r.draw, 4),
+              "loss": round(r.loss, 4), "net": round(r.net, 4), "games": r.games, "exact": r.exact} for r in rows]
+    create_markdown_artifact(key="evaluation", markdown="# Evaluation\n\n" + markdown_table(table))
+    reports = rt.workspace / "reports"
+    plot_evaluation(table, reports / "evaluation.png")
+    write_json(reports / "evaluation.json", table)
+    log.info("evaluation done in %.1fs", time.perf_counter() - started)
+    return table
+
+
+@flow(name="evaluate", flow_run_name="evaluate {domain}", log_prints=True)
+def evaluate_flow(domain: str, preset: str = "demo", model: str | None = None, workspace: str | None = None,
+                  overrides: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+    settings = settings_for(domain, preset, model, workspace, overrides)
+    found = settings.workspace / "reports" / "introspect.json"
+    if not found.exists():
+        raise RuntimeError(f"no {found}: run the introspect stage first")
+    checkpoints = json.loads(found.read_text())["checkpoints"]
+    return run_evaluate(domain, settings, checkpoints)

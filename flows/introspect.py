@@ -1,0 +1,90 @@
+"""Introspecting flow: uncertainty of the imaginary data, then Conservative Imaginary Q-Learning."""
+
+from __future__ import annotations
+
+import hashlib
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+from prefect import flow, get_run_logger, task
+from prefect.artifacts import create_markdown_artifact
+
+from flows.common import settings_for, cached, markdown_table, runtime
+from flows.reports import write_json
+from flows.rehearse import dataset_dir
+from uri_core.rehearse.dataset import arrays, read_dataset, write_table
+from uri_core.settings import Settings
+
+
+def dataset_fingerprint(folder: Path) -> str:
+    """A hash of the batch files' bytes: the cache key of everything trained on them."""
+    digest = hashlib.sha256()
+    for path in sorted(Path(folder).glob("batch-*.parquet")):
+        digest.update(path.name.encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+@task(task_run_name="fit uncertainty ensemble ({n} transitions)")
+def uncertainty_task(domain: str, settings: Settings, fingerprint: str, n: int) -> tuple[np.ndarray, np.ndarray]:
+    from uri_core.introspect.ensemble import fit_ensemble, uncertainties
+
+    rt = runtime(domain, settings)
+    a = arrays(read_dataset(dataset_dir(settings)))
+    ens = fit_ensemble(a["obs"], a["actions"], a["next_obs"], a["rewards"], rt.domain.n_actions, settings.introspect,
+                       settings.seed)
+    return uncertainties(ens, a["obs"], a["actions"])
+
+
+@task(task_run_name="train CIQL ({steps} steps)")
+def ciql_task(domain: str, settings: Settings, fingerprint: str, steps: int) -> list[str]:
+    from uri_core.introspect.ciql import penalised_rewards, train_ciql
+
+    rt = runtime(domain, settings)
+    table = read_dataset(settings.workspace / "datasets" / "imaginary_scored.parquet")
+    a = arrays(table)
+    cfg = settings.introspect
+    r_t = table.column("r_t").to_numpy()
+    r_r = table.column("r_r").to_numpy()
+    rewards = penalised_rewards(a["rewards"], r_t, r_r, cfg.eta_t, cfg.eta_r)
+    out = models_dir(settings)
+    paths = train_ciql(a["obs"], a["actions"], rewards, a["terminals"], a["timeouts"], rt.domain.n_actions, cfg, out,
+                       settings.seed)
+    return [str(p) for p in paths]
+
+
+def models_dir(settings: Settings) -> Path:
+    """One folder per variant of the backup, so that an ablation never overwrites another's checkpoints."""
+    c = settings.introspect
+    return settings.workspace / "models" / f"ciql-etaT{c.eta_t:g}-etaR{c.eta_r:g}-alpha{c.alpha:g}"
+
+
+def run_introspect(domain: str, settings: Settings) -> dict[str, Any]:
+    log = get_run_logger()
+    started = time.perf_counter()
+    folder = dataset_dir(settings)
+    table = read_dataset(folder)
+    fingerprint = dataset_fingerprint(folder)
+    r_t, r_r = cached(uncertainty_task, settings)(domain, settings, fingerprint, table.num_rows)
+    scored = table.append_column("r_t", pa.array(r_t, pa.float32())).append_column("r_r", pa.array(r_r, pa.float32()))
+    write_table(settings.workspace / "datasets" / "imaginary_scored.parquet", scored)
+    log.info("uncertainty: R_T mean %.3f max %.3f, R_R mean %.3f max %.3f", r_t.mean(), r_t.max(), r_r.mean(), r_r.max())
+    checkpoints = cached(ciql_task, settings)(domain, settings, fingerprint, settings.introspect.steps)
+    cfg = settings.introspect
+    result = {"transitions": table.num_rows, "r_t_mean": float(r_t.mean()), "r_r_mean": float(r_r.mean()),
+              "eta_t": cfg.eta_t, "eta_r": cfg.eta_r, "alpha": cfg.alpha, "steps": cfg.steps,
+              "checkpoints": checkpoints, "seconds": round(time.perf_counter() - started, 2)}
+    create_markdown_artifact(key="introspect-summary", markdown="# Introspection\n\n" + markdown_table(
+        [{k: v for k, v in result.items() if k != "checkpoints"}]))
+    write_json(settings.workspace / "reports" / "introspect.json", result)
+    return result
+
+
+@flow(name="introspect", flow_run_name="introspect {domain}", log_prints=True)
+def introspect_flow(domain: str, preset: str = "demo", model: str | None = None, workspace: str | None = None,
+                    overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+    settings = settings_for(domain, preset, model, workspace, overrides)
+    return run_introspect(domain, settings)

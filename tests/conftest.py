@@ -1,0 +1,74 @@
+"""Shared fixtures. `EchoResponder` stands in for a game's simulated answers in the foundation's tests."""
+
+from __future__ import annotations
+
+import random
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pytest
+from pydantic import BaseModel
+
+from uri_core.llm.gateway import Gateway
+from uri_core.llm.sim import SimEngine, SimRequest
+from uri_core.settings import Settings, SimSettings
+
+
+class EchoAnswer(BaseModel):
+    value: int
+    role: str
+    attempt: int = 0
+    feedback: str | None = None
+    echo: str | None = None
+
+
+class EchoResponder:
+    """Answers from the prompt alone: a seeded number, the role, the re-ask it saw, the <echo> section.
+
+    A prompt with an <incomplete> section gets an answer missing `value` until it has been re-asked.
+    """
+
+    def respond(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
+        answer: dict[str, Any] = {"value": rng.randint(0, 10**9), "role": request.role, "attempt": request.attempt,
+                                  "feedback": request.feedback, "echo": request.sections.get("echo")}
+        if "incomplete" in request.sections and request.feedback is None:
+            del answer["value"]
+        return answer
+
+
+def prompt(role: str = "policy", **sections: str) -> list[dict[str, str]]:
+    body = "\n\n".join(f"<{tag}>\n{text}\n</{tag}>" for tag, text in sections.items())
+    return [{"role": "system", "content": "You answer in pure JSON only."},
+            {"role": "user", "content": f"# Task: {role}\n\n{body}"}]
+
+
+@pytest.fixture
+def clean_env(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> Path:
+    """No URI_* variable and no uri.toml leaks in: the working directory is an empty temporary folder."""
+    import os
+
+    for key in list(os.environ):
+        if key.startswith("URI_"):
+            monkeypatch.delenv(key)
+    cwd = tmp_path / "cwd"
+    cwd.mkdir()
+    monkeypatch.chdir(cwd)
+    return cwd
+
+
+@pytest.fixture
+def echo_sim(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every simulated domain answers with EchoResponder."""
+    monkeypatch.setattr(SimEngine, "responder", lambda self, domain: EchoResponder())
+
+
+@pytest.fixture
+def make_gateway(clean_env: Path, echo_sim: None, tmp_path: Path) -> Callable[..., Gateway]:
+    """make_gateway(name="ws", **settings) -> a Gateway on sim/toy with its workspace under tmp_path."""
+
+    def make(name: str = "ws", **overrides: Any) -> Gateway:
+        overrides.setdefault("backoff_base_s", 0.01)
+        return Gateway(Settings(home=tmp_path / name, **overrides), "toy")
+
+    return make

@@ -1,0 +1,148 @@
+"""`uri estimate`: calls and tokens follow the preset, the book and the prompts; prices come from litellm."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from uri_core.domain import load_domain
+from uri_core.estimate import Assumptions, context_lengths, estimate, mean_episode_steps, side_by_side
+from uri_core.llm.pricing import price
+from uri_core.settings import RoleModel, Settings
+
+FIXED = Assumptions(episode_steps=3.5)
+
+
+def _by_role(est) -> dict:
+    return {r.role: r for r in est.roles}
+
+
+@pytest.fixture
+def ttt():
+    return load_domain("tictactoe")
+
+
+class _OtherBook:
+    """The Tic-Tac-Toe domain reading another book."""
+
+    def __init__(self, domain, book: Path) -> None:
+        self._domain, self._book = domain, book
+
+    def book_path(self) -> Path:
+        return self._book
+
+    def __getattr__(self, name: str):
+        return getattr(self._domain, name)
+
+
+def test_context_lengths_are_a_distribution() -> None:
+    for bound in (1, 2, 4):
+        for q in (0.0, 0.3, 1.0):
+            probs = context_lengths(bound, q)
+            assert len(probs) == bound and math.isclose(sum(probs), 1.0)
+    assert context_lengths(4, 1.0) == [1.0, 0.0, 0.0, 0.0]  # 'none' every time: one paragraph
+    assert context_lengths(4, 0.0) == [0.0, 0.0, 0.0, 1.0]
+
+
+def test_counts_follow_the_preset(clean_env: Path, ttt) -> None:
+    tiny = estimate(Settings(preset="tiny"), ttt, FIXED)
+    paper = estimate(Settings(preset="paper"), ttt, FIXED)
+    t, p = _by_role(tiny), _by_role(paper)
+    assert tiny.segments == 12 < paper.segments
+    assert math.isclose(t["extract"].calls, 12 * 3 * 1.1, rel_tol=1e-6)  # one call per (segment, kind)
+    assert math.isclose(p["extract"].calls, paper.segments * 3 * 1.1, rel_tol=1e-6)
+    # tiny: 8 trajectories of min(H, 3.5) steps; paper: 1500
+    assert math.isclose(t["policy"].calls, 8 * 3.5 * 1.1, rel_tol=1e-6)
+    assert math.isclose(p["policy"].calls, 1500 * 3.5 * 1.1, rel_tol=1e-6)
+    assert math.isclose(p["instantiate"].calls, 1500 * 3 * math.ceil(3.5 / 3) * 1.1, rel_tol=1e-6)
+    assert paper.aggregation_rounds > tiny.aggregation_rounds
+    assert p["aggregate"].calls > 0
+    # the tiny preset retrieves fewer pieces, so its instantiate prompt is shorter
+    assert t["instantiate"].prompt_tokens / t["instantiate"].calls < p["instantiate"].prompt_tokens / p["instantiate"].calls
+
+
+def test_horizon_and_reuse_cut_the_rollout(clean_env: Path, ttt) -> None:
+    long = Assumptions(episode_steps=9.0)
+    base = _by_role(estimate(Settings(preset="tiny"), ttt, long))
+    cut = _by_role(estimate(Settings(preset="tiny", rehearse={"horizon": 2, "instantiate_reuse": 1}), ttt, long))
+    assert math.isclose(base["policy"].calls, 8 * 9 * 1.1, rel_tol=1e-6)
+    assert math.isclose(cut["policy"].calls, 8 * 2 * 1.1, rel_tol=1e-6)
+    assert math.isclose(cut["instantiate"].calls, 8 * 3 * 2 * 1.1, rel_tol=1e-6)
+
+
+def test_counts_follow_the_book(clean_env: Path, ttt, tmp_path: Path) -> None:
+    book = tmp_path / "book.md"
+    paragraph = "Take the centre first; it lies on four lines, more than any other cell. " * 4
+    book.write_text("\n\n".join([paragraph] * 30), encoding="utf-8")
+    settings = Settings(preset="paper")
+    own = estimate(settings, ttt, FIXED)
+    other = estimate(settings, _OtherBook(ttt, book), FIXED)
+    assert other.segments == 30 != own.segments
+    assert math.isclose(_by_role(other)["extract"].calls, 30 * 3 * 1.1, rel_tol=1e-6)
+    per_call = _by_role(other)["extract"].prompt_tokens / _by_role(other)["extract"].calls
+    assert per_call != pytest.approx(_by_role(own)["extract"].prompt_tokens / _by_role(own)["extract"].calls)
+
+
+def test_tokens_come_from_the_filled_templates(clean_env: Path, ttt) -> None:
+    one = Assumptions(episode_steps=3.5, none_rate=1.0, reask_rate=0.0)
+    four = Assumptions(episode_steps=3.5, none_rate=0.0, reask_rate=0.0)
+    short = _by_role(estimate(Settings(preset="tiny"), ttt, one))["extract"]
+    long = _by_role(estimate(Settings(preset="tiny"), ttt, four))["extract"]
+    assert short.calls == long.calls == 36
+    assert long.prompt_tokens > short.prompt_tokens  # contexts of up to 4 paragraphs instead of 1
+    assert short.prompt_tokens / short.calls > 200  # the template alone is hundreds of tokens
+
+
+def test_cost_where_litellm_knows_the_price(clean_env: Path, ttt) -> None:
+    mini = estimate(Settings(preset="tiny", model="openai/gpt-4o-mini"), ttt, FIXED)
+    gpt4 = estimate(Settings(preset="tiny", model="openai/gpt-4o-mini",
+                             models={"instantiate": RoleModel(model="openai/gpt-4o")}), ttt, FIXED)
+    assert mini.total_cost_usd and mini.total_cost_usd > 0
+    assert _by_role(gpt4)["instantiate"].cost_usd > _by_role(mini)["instantiate"].cost_usd
+    assert _by_role(gpt4)["policy"].cost_usd == _by_role(mini)["policy"].cost_usd
+    unknown = estimate(Settings(preset="tiny", model="hosted_vllm/my-model"), ttt, FIXED)
+    assert unknown.total_cost_usd is None and all(r.cost_usd is None for r in unknown.roles)
+    assert estimate(Settings(preset="tiny"), ttt, FIXED).total_cost_usd == 0.0  # sim/
+    assert price("openai/gpt-4o-mini").input_per_token > 0
+    assert price("local/smollm2").output_per_token == 0.0
+
+
+def test_episode_length_is_measured_from_the_game(ttt) -> None:
+    steps = mean_episode_steps(ttt, horizon=10, seed=0, episodes=100)
+    assert 3.0 <= steps <= 5.0  # the learner moves first: 3 to 5 moves a game
+    assert mean_episode_steps(ttt, horizon=2, seed=0, episodes=20) == 2.0
+
+
+def test_side_by_side_sums_usage_per_role(clean_env: Path, ttt) -> None:
+    est = estimate(Settings(preset="tiny"), ttt, FIXED)
+    usage = [{"stage": "understand", "role": "extract", "model": "sim/tictactoe", "calls": 30, "prompt_tokens": 900,
+              "completion_tokens": 100, "cost": 0.0},
+             {"stage": "understand", "role": "extract", "model": "other", "calls": 6, "prompt_tokens": 100,
+              "completion_tokens": 10, "cost": 0.0},
+             {"stage": "evaluate", "role": "policy", "model": "sim/tictactoe", "calls": 99, "prompt_tokens": 9,
+              "completion_tokens": 9, "cost": 0.0}]
+    rows = {r["role"]: r for r in side_by_side(est, usage)}
+    assert rows["extract"]["calls"] == 36 and rows["extract"]["prompt_tokens"] == 1000
+    assert rows["policy"]["calls"] == 0 and rows["policy"]["calls_est"] > 0
+
+
+def test_cli_estimate_json(clean_env: Path) -> None:
+    from flows.cli import app
+
+    result = CliRunner().invoke(app, ["estimate", "tictactoe", "--preset", "tiny", "--model", "openai/gpt-4o-mini",
+                                      "--episode-steps", "3.5", "--json"])
+    assert result.exit_code == 0, result.output
+    out = json.loads(result.stdout)
+    assert out["preset"] == "tiny" and out["total_cost_usd"] > 0
+    assert {r["role"] for r in out["roles"]} >= {"extract", "instantiate", "policy", "dynamics", "reward"}
+
+
+def test_cli_estimate_bad_preset(clean_env: Path) -> None:
+    from flows.cli import app
+
+    result = CliRunner().invoke(app, ["estimate", "tictactoe", "--preset", "huge"])
+    assert result.exit_code != 0 and "unknown preset 'huge'" in result.output

@@ -1,0 +1,116 @@
+"""Evaluation: Wilson intervals, sampled matches against exact outcomes, players by name or path, the CLI."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from envs.tictactoe import MinimaxPlayer, RandomPlayer
+from flows.cli import app
+from uri_core.domain import load_domain
+from uri_core.evaluate import PolicyPlayer, evaluate, exact_match, load_player, play_match, wilson
+from uri_core.settings import Settings
+
+D = load_domain("tictactoe")
+
+
+def test_wilson_known_values():
+    assert wilson(0, 10) == pytest.approx((0.0, 0.2775), abs=1e-4)
+    assert wilson(5, 10) == pytest.approx((0.2366, 0.7634), abs=1e-4)
+    assert wilson(10, 10)[1] == pytest.approx(1.0)
+    with pytest.raises(ValueError):
+        wilson(0, 0)
+
+
+def test_sampled_and_exact_agree_within_the_interval():
+    exact = exact_match(D, RandomPlayer(), RandomPlayer())
+    sampled = play_match(D, RandomPlayer(), RandomPlayer(), games=1500, seed=2)
+    assert sampled.win_ci[0] <= exact.win <= sampled.win_ci[1]
+    assert sampled.net_ci[0] <= exact.net <= sampled.net_ci[1]
+    assert sampled.win + sampled.draw + sampled.loss == pytest.approx(1.0) and sampled.games == 1500
+
+
+class FirstCell:
+    """A greedy policy: always the lowest legal cell."""
+
+    def action_probs(self, state_vec, legal):
+        assert state_vec.shape == (D.state_dim,)
+        probs = np.zeros(9)
+        probs[min(legal)] = 1.0
+        return probs
+
+
+def test_policy_player_is_exact_and_plays_the_same():
+    player = PolicyPlayer(FirstCell(), D)
+    exact = exact_match(D, player, MinimaxPlayer())
+    assert exact.loss == pytest.approx(1.0)          # a fixed-order player loses to perfect play
+    sampled = play_match(D, player, MinimaxPlayer(), games=20, seed=0)
+    assert sampled.loss == 1.0
+
+
+def test_load_player_by_name_and_errors(tmp_path):
+    assert load_player(D, "minimax").name == "minimax"
+    assert load_player(D, "minimax-noise", eps=0.1).distribution({"board": [0] * 9, "player_turn": 1})
+    with pytest.raises(ValueError, match="unknown player 'nobody'"):
+        load_player(D, "nobody")
+    with pytest.raises(ValueError, match="gateway"):
+        load_player(D, "llm-agent")
+    with pytest.raises(ValueError, match="no exact outcome"):
+        evaluate(D, RandomPlayer(), _Opaque(), exact=True)
+
+
+class _Opaque(RandomPlayer):
+    def distribution(self, state):
+        return None
+
+
+def test_llm_agent_through_the_simulated_gateway(tmp_path):
+    from uri_core.llm.gateway import open_gateway
+
+    settings = Settings(home=tmp_path, sim={"illegal_action_rate": 0.3})
+    gateway = open_gateway(settings, "tictactoe")
+    agent = load_player(D, "llm-agent", gateway=gateway)
+    result = play_match(D, agent, RandomPlayer(), games=6, seed=0)
+    assert result.games == 6 and agent.fallbacks == 0
+    usage = {(r["stage"], r["role"]): r for r in gateway.usage()}
+    assert usage[("evaluate", "agent")]["reasks"] > 0          # illegal answers were re-asked and corrected
+
+
+@pytest.mark.slow
+def test_llm_rag_retrieves_three_pieces_and_plays(tmp_path):
+    from envs.tictactoe import rules
+    from uri_core.embed import Embedder
+    from uri_core.llm.gateway import open_gateway
+    from uri_core.schemas import Knowledge
+
+    gateway = open_gateway(Settings(home=tmp_path), "tictactoe")
+    knowledge = [Knowledge(id=n, kind="policy", round=0, title=rules.BY_NAME[n].title, code=rules.rule_function(n))
+                 for n in ("take_win", "block_win", "take_centre", "take_corner")]
+    rag = load_player(D, "llm-rag", gateway=gateway, knowledge=knowledge, embedder=Embedder())
+    assert len(rag.retrieve(D.state_text({"board": [0] * 9, "player_turn": 1}))) == 3
+    assert play_match(D, rag, RandomPlayer(), games=4, seed=1).games == 4
+
+
+def test_cli_evaluate_exact_json():
+    out = CliRunner().invoke(app, ["evaluate", "tictactoe", "--policy", "minimax", "--opponent", "minimax-noise",
+                                   "--exact", "--json"])
+    assert out.exit_code == 0, out.output
+    got = json.loads(out.stdout)
+    assert {"policy", "opponent", "win", "draw", "loss", "net", "games", "exact"} <= set(got)
+    assert got["exact"] and got["loss"] == 0.0 and got["win"] + got["draw"] == pytest.approx(1.0)
+    bad = CliRunner().invoke(app, ["evaluate", "tictactoe", "--policy", "nobody", "--exact"])
+    assert bad.exit_code == 1 and "unknown player" in bad.output
+
+
+def test_cli_book_writes_a_tutorial(tmp_path, monkeypatch):
+    monkeypatch.setenv("URI_HOME", str(tmp_path))
+    target = tmp_path / "ttt.md"
+    out = CliRunner().invoke(app, ["book", "tictactoe", "--model", "sim/tictactoe", "--out", str(target), "--json"])
+    assert out.exit_code == 0, out.output
+    report = json.loads(out.stdout)
+    text = target.read_text()
+    assert report["paragraphs"] == report["trajectories"] > 10 and text.count("In this game X plays") == report[
+        "paragraphs"]

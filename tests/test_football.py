@@ -1,0 +1,213 @@
+"""Football's imaginary state, validation, book, rules and simulated answers (no GRF needed)."""
+
+from __future__ import annotations
+
+import copy
+import json
+import random
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from envs.football import FootballDomain
+from envs.football import state as S
+from envs.football.knowledge import rule_names
+from envs.football.rules import RuleBasedAI, overrides
+from envs.football.sim import FootballResponder, goal_probability, simulate
+from uri_core.domain import IllegalAction, InvalidState, SimInfo, load_domain
+from uri_core.llm.sim import SimRequest, parse_request
+from uri_core.prompts import build
+from uri_core.settings import SimSettings
+
+DOMAIN = FootballDomain()
+QUIET = SimSettings(policy_random_rate=0.0, dynamics_error_rate=0.0, reward_error_rate=0.0, illegal_action_rate=0.0)
+
+
+def raw_obs(**over):
+    left = [[-1.0, 0.0]] + [[-0.5 + 0.05 * i, -0.2 + 0.04 * i] for i in range(10)]
+    right = [[1.0, 0.0]] + [[0.5 - 0.05 * i, 0.2 - 0.04 * i] for i in range(10)]
+    obs = {"left_team": np.array(left), "right_team": np.array(right),
+           "left_team_direction": np.zeros((11, 2)), "right_team_direction": np.zeros((11, 2)),
+           "left_team_roles": np.array([0, 1, 1, 2, 3, 4, 5, 6, 7, 8, 9]),
+           "right_team_roles": np.array([0, 1, 1, 2, 3, 4, 5, 6, 7, 8, 9]),
+           "ball": np.array([0.0, 0.0, 0.1]), "ball_direction": np.array([0.01, 0.0, 0.0]),
+           "ball_owned_team": -1, "ball_owned_player": -1, "active": 9, "steps_left": 2705,
+           "score": [1, 0], "game_mode": 0, "sticky_actions": np.array([0] * 5 + [1, 0, 0, 1, 0])}
+    obs.update(over)
+    return obs
+
+
+def test_zone_arithmetic_matches_appendix_f4():
+    assert S.zone_of(0.0, 0.0) == (10, 6)                    # the centre circle
+    assert S.zone_of(-1.0, 0.42) == (1, 1)                   # the left team's lower corner
+    assert S.zone_of(1.0, -0.42) == (20, 12)                 # the right team's upper corner
+    assert S.zone_of(0.05, 0.0) == (11, 6) and S.zone_of(0.0, -0.05) == (10, 7)  # east is +x, north is +y
+    assert S.in_penalty_area((19, 6), "Right") and not S.in_penalty_area((17, 6), "Right")
+    assert S.in_penalty_area((1, 4), "Left") and not S.in_penalty_area((1, 9), "Left")
+    for z in [(1, 1), (10, 6), (20, 12), (7, 3)]:
+        assert S.zone_of(*S.zone_centre(z)) == z
+    assert S.direction_of(0.01, 0) == "east" and S.direction_of(0, -0.01) == "north"
+    assert S.direction_of(-0.01, 0.01) == "southwest" and S.direction_of(0, 0) == "none"
+
+
+def test_from_raw_builds_the_paper_state():
+    st = S.from_raw(raw_obs())
+    assert st["step"] == 295 and st["time"] == "8 minutes 51 seconds"     # the paper's example
+    assert st["ball_zone"] == [10, 6] and st["ball_direction"] == "east" and st["ball_ownership"] == 0
+    assert st["sticky_actions"] == ["BottomRight", "Sprint"] and st["game_mode"] == "Normal"
+    assert st["player_0"]["role"] == "Goalkeeper" and st["player_11"]["team"] == "Right"
+    assert st["active_player_role"] == "Forward" and st["score"] == [1, 0]
+    owned = S.from_raw(raw_obs(ball_owned_team=1, ball_owned_player=3, ball=np.array(raw_obs()["right_team"][3])))
+    assert owned["ball_ownership"] == 2 and owned["ball_ownership_player"] == 14
+    assert S.canonical(st) == st
+    v = DOMAIN.state_vector(st)
+    assert v.dtype == np.float32 and v.shape == (DOMAIN.state_dim,) and np.abs(v).max() <= 1
+    text = DOMAIN.state_text(st)
+    assert "Forward Player 9 is at Zone(" in text and "8 minutes 51 seconds" in text
+
+
+def test_check_action_and_next_state_name_what_is_wrong():
+    st = S.from_raw(raw_obs())
+    DOMAIN.check_action(st, 18)
+    with pytest.raises(IllegalAction, match="0..18"):
+        DOMAIN.check_action(st, 19)
+    nxt, _ = simulate(st, 5, random.Random(0))
+    assert DOMAIN.check_next_state(st, 5, nxt)["step"] == 296
+    bad = copy.deepcopy(nxt)
+    bad["player_3"]["zone"] = [bad["player_3"]["zone"][0] + 3, bad["player_3"]["zone"][1]]
+    with pytest.raises(InvalidState, match="player_3 moved"):
+        DOMAIN.check_next_state(st, 5, bad)
+    bad = copy.deepcopy(nxt)
+    bad["step"] = 300
+    with pytest.raises(InvalidState, match="step must advance"):
+        DOMAIN.check_next_state(st, 5, bad)
+    bad = copy.deepcopy(nxt)
+    bad["ball_ownership"], bad["ball_ownership_player"] = 1, 4
+    with pytest.raises(InvalidState, match="ball_zone .* must equal his zone"):
+        DOMAIN.check_next_state(st, 5, bad)
+    bad = copy.deepcopy(nxt)
+    bad["player_9"]["zone"] = [21, 6]
+    with pytest.raises(InvalidState, match="off the pitch"):
+        DOMAIN.check_next_state(st, 5, bad)
+    bad = copy.deepcopy(nxt)
+    bad["score"] = [3, 0]
+    with pytest.raises(InvalidState, match="left score"):
+        DOMAIN.check_next_state(st, 5, bad)
+    bad = copy.deepcopy(nxt)
+    del bad["player_20"]
+    with pytest.raises(InvalidState, match="player_20"):
+        DOMAIN.check_next_state(st, 5, bad)
+
+
+def test_sim_info_and_book():
+    info = DOMAIN.sim_info
+    assert isinstance(info, SimInfo) and "(10, 6)" in info.observation_space_desc
+    assert "action_shot" in info.action_space_desc and set(info.hints) >= {"policy", "dynamics", "reward"}
+    book = (DOMAIN.book_path() / "football.md").read_text()
+    paragraphs = [p for p in re.split(r"\n\s*\n", book) if p.strip() and not p.startswith("#")]
+    assert len(paragraphs) >= 60
+    assert load_domain("football").name == "football"
+
+
+def _ask(role, kind=None, sim=QUIET, seed=0, **sections):
+    messages = build(role, DOMAIN.sim_info, kind, **sections)
+    req = parse_request(messages, seed)
+    return FootballResponder().respond(req, random.Random(seed), sim)
+
+
+def test_extract_reads_only_what_the_text_teaches():
+    shoot = "Shoot when you are in the opponent's penalty area with the ball."
+    got = _ask("extract", "policy", text=shoot)
+    assert got["status"] == "knowledge" and rule_names(got["snippets"][0]["code"]) == ["shoot_in_box"]
+    assert _ask("extract", "dynamics", text=shoot)["status"] == "none"
+    assert _ask("extract", "policy", text="The first clubs were founded in England.")["status"] == "none"
+    assert _ask("extract", "policy", text="The corner routine goes as follows:")["status"] == "more"
+
+
+def test_policy_applies_only_the_rules_it_is_given():
+    obs = raw_obs(ball=np.array([0.85, 0.0, 0.1]), ball_owned_team=0, ball_owned_player=9,
+                  left_team=np.array(raw_obs()["left_team"][:9].tolist() + [[0.85, 0.0], [0.3, 0.1]]))
+    st = S.from_raw(obs)
+    assert st["ball_ownership_player"] == 9 and S.in_penalty_area(st["player_9"]["zone"], "Right")
+    code = _ask("instantiate", "policy", knowledge=json.dumps([{"id": "a", "title": "shoot",
+                "code": "# rule: shoot_in_box\n..."}]), observation="", state_json=json.dumps(st))["code"]
+    shots = [_ask("policy", "policy", seed=s, knowledge=code, observation="", state_json=json.dumps(st),
+                  legal_actions="[]")["action"] for s in range(10)]
+    assert shots == [12] * 10
+    empty = [_ask("policy", "policy", seed=s, knowledge="def policy(obs):\n    pass", observation="",
+                  state_json=json.dumps(st), legal_actions="[]")["action"] for s in range(200)]
+    counts = np.bincount(empty, minlength=19)
+    assert counts.min() > 0 and counts[12] < 30                  # uniform over the 19 actions
+    slips = [_ask("policy", "policy", sim=SimSettings(illegal_action_rate=1.0), seed=s, knowledge=code,
+                  observation="", state_json=json.dumps(st), legal_actions="[]")["action"] for s in range(5)]
+    assert all(a not in range(19) for a in slips)
+
+
+def test_dynamics_and_reward():
+    st = S.from_raw(raw_obs(ball=np.array([-0.45, -0.2, 0.1]), ball_owned_team=0, ball_owned_player=1))
+    st["active_player"], st["active_player_role"] = 1, st["player_1"]["role"]
+    st = S.canonical(st)
+    ans = _ask("dynamics", "dynamics", knowledge="", observation="", state_json=json.dumps(st), action="5")
+    nxt = DOMAIN.check_next_state(st, 5, ans["next_state"])
+    assert nxt["player_1"]["zone"] == [st["player_1"]["zone"][0] + 1, st["player_1"]["zone"][1]]
+    assert nxt["ball_zone"] == nxt["player_1"]["zone"] and "Right" in nxt["sticky_actions"]
+    reward = _ask("reward", "reward", knowledge="", observation="", state_json=json.dumps(st), action="5",
+                  next_state_json=json.dumps(nxt))["reward"]
+    assert reward == 1.0                                          # advanced with the ball
+    noisy = SimSettings(dynamics_error_rate=1.0)
+    errors = 0
+    for s in range(20):
+        a = _ask("dynamics", "dynamics", sim=noisy, seed=s, knowledge="", observation="",
+                 state_json=json.dumps(st), action="5")
+        try:
+            DOMAIN.check_next_state(st, 5, a["next_state"])
+        except InvalidState:
+            errors += 1
+    assert errors >= 10
+    assert goal_probability([20, 6]) > goal_probability([17, 6]) > goal_probability([17, 1])
+
+
+def test_shots_score_at_the_expected_rate():
+    st = S.from_raw(raw_obs(ball=np.array([0.92, 0.0, 0.1]), ball_owned_team=0, ball_owned_player=9,
+                            left_team=np.array(raw_obs()["left_team"][:9].tolist() + [[0.92, 0.0], [0.3, 0.1]])))
+    goals = sum(simulate(st, 12, random.Random(s))[0]["score"][0] == 2 for s in range(2000))
+    p = goal_probability(st["player_9"]["zone"])
+    assert abs(goals / 2000 - p) < 0.04
+
+
+def test_rule_based_ai_and_override():
+    ai = RuleBasedAI()
+    rng = np.random.default_rng(0)
+    box = raw_obs(ball=np.array([0.85, 0.0, 0.1]), ball_owned_team=0, ball_owned_player=9,
+                  left_team=np.array(raw_obs()["left_team"][:9].tolist() + [[0.85, 0.0], [0.3, 0.1]]))
+    assert ai.act_raw(box, rng) == 12
+    corner = raw_obs(game_mode=4, ball_owned_team=0, ball_owned_player=9)
+    assert ai.act_raw(corner, rng) == 10
+    loose = raw_obs(ball=np.array([-0.3, -0.2, 0.0]))
+    me = raw_obs()["left_team"][9]
+    action = ai.act_raw(loose, rng)
+    assert action in (13, 15) or action in (1, 2, 3, 4, 5, 6, 7, 8)
+    st = S.from_raw(raw_obs(game_mode=3))
+    assert overrides(st)
+    normal = S.from_raw(raw_obs(ball=np.array([me[0] + 0.05, me[1], 0.0])))
+    assert overrides(normal)
+    far = S.from_raw(raw_obs(ball=np.array([-0.9, 0.3, 0.0]), ball_owned_team=1, ball_owned_player=0))
+    assert not overrides(far)
+
+
+def test_bad_prompts_are_rejected():
+    with pytest.raises(ValueError, match="no answer for role"):
+        FootballResponder().respond(SimRequest(role="nonsense", sections={}), random.Random(0), QUIET)
+    with pytest.raises(InvalidState):
+        _ask("dynamics", "dynamics", knowledge="", observation="", state_json=json.dumps({"step": 1}), action="5")
+
+
+def test_initial_states_are_stored_and_valid():
+    path = Path("envs/football/data/initial_states.parquet")
+    if not path.exists():
+        pytest.skip("initial states not collected yet")
+    states = DOMAIN.initial_states(5, seed=1)
+    assert len(states) == 5 and states == DOMAIN.initial_states(5, seed=1)
+    assert all(S.canonical(s) == s for s in states)

@@ -1,0 +1,62 @@
+"""The real GRF environment (needs gfootball, which `make setup-football` builds)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+gfootball = pytest.importorskip("gfootball.env.football_env", reason="gfootball is not installed")
+
+import gymnasium  # noqa: E402
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+
+from envs.football import ENV_ID, FootballDomain  # noqa: E402
+from envs.football import state as S  # noqa: E402
+from envs.football.rules import RuleBasedAI  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def env():
+    e = gymnasium.make(ENV_ID, scenario="11_vs_11_stochastic", difficulty=0.05, max_steps=60).unwrapped
+    yield e
+    e.close()
+
+
+def test_passes_the_gymnasium_checker(env):
+    check_env(env, skip_render_check=True)
+
+
+def test_observations_are_valid_imaginary_states(env):
+    obs, info = env.reset(seed=3)
+    assert obs.shape == (S.STATE_DIM,) and env.observation_space.contains(obs)
+    assert S.canonical(info["state"]) == info["state"] and info["state"]["ball_zone"] == [10, 6]
+    for _ in range(30):
+        obs, reward, term, trunc, info = env.step(5)
+        assert S.canonical(info["state"]) == info["state"]
+    with pytest.raises(ValueError, match="0..18"):
+        env.step(19)
+
+
+def test_seeding_makes_a_match_reproducible(env):
+    def run(seed):
+        _, info = env.reset(seed=seed)
+        ai, rng, trace = RuleBasedAI(), np.random.default_rng(0), []
+        for _ in range(60):
+            _, _, term, trunc, info = env.step(ai.act_raw(info["raw"], rng))
+            trace.append((info["state"]["ball_zone"], info["raw"]["ball"].round(5).tolist()))
+            if term or trunc:
+                break
+        return trace
+
+    assert run(11) == run(11)
+
+
+def test_custom_difficulty_reaches_the_engine():
+    env = FootballDomain().make_env("paper-hard", max_steps=5)
+    try:
+        env.reset(seed=0)
+        assert env._config.ScenarioConfig().right_team_difficulty == pytest.approx(0.25)
+    finally:
+        env.close()
+    with pytest.raises(ValueError, match="built-in AI"):
+        FootballDomain().make_env("minimax")

@@ -1,0 +1,259 @@
+"""Introspection: uncertainty ensemble, uncertainty penalties, CIQL training, the plain-torch policy."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from uri_core.introspect import (
+    GaussianEnsemble,
+    fit_ensemble,
+    load_policy,
+    penalised_rewards,
+    save_policy,
+    train_ciql,
+    train_cql,
+    uncertainties,
+)
+from uri_core.introspect.ciql import build_dataset
+from uri_core.introspect.policy import PolicyNet
+from uri_core.settings import IntrospectSettings
+
+# ---------------------------------------------------------------- ensemble
+
+
+def _linear_world(rng: np.random.Generator, obs: np.ndarray, act: np.ndarray, dim: int):
+    nxt = obs + 0.5 * np.eye(dim, dtype=np.float32)[act] + rng.normal(0, 0.02, obs.shape).astype(np.float32)
+    rew = obs[:, 0] - obs[:, 1] + rng.normal(0, 0.02, len(obs)).astype(np.float32)
+    return nxt, rew
+
+
+@pytest.fixture(scope="module")
+def fitted():
+    rng = np.random.default_rng(0)
+    dim, n_actions = 4, 4
+    obs = rng.random((1000, dim)).astype(np.float32)
+    act = rng.integers(0, 2, size=1000)  # actions 2 and 3 never appear
+    nxt, rew = _linear_world(rng, obs, act, dim)
+    cfg = IntrospectSettings(n_ens=5, ens_hidden=32, ens_epochs=60, batch_size=128)
+    return fit_ensemble(obs, act, nxt, rew, n_actions, cfg, seed=0), obs, act, rng
+
+
+def test_uncertainty_is_higher_on_unseen_transitions(fitted):
+    ens, obs, act, rng = fitted
+    seen_t, seen_r = uncertainties(ens, obs, act)
+    assert seen_t.dtype == np.float32 and seen_t.shape == (1000,) and seen_r.shape == (1000,)
+    fresh = rng.random((1000, 4)).astype(np.float32)
+    unseen_t, unseen_r = uncertainties(ens, fresh, rng.integers(2, 4, size=1000))
+    assert np.median(unseen_t) > 1.5 * np.median(seen_t)
+    assert np.median(unseen_r) > 1.5 * np.median(seen_r)
+    # fresh states of the seen actions are in distribution: no alarm there
+    same_t, _ = uncertainties(ens, fresh, rng.integers(0, 2, size=1000))
+    assert np.median(same_t) < 1.3 * np.median(seen_t)
+
+
+def test_uncertainty_tracks_noise_level_in_data_units(fitted):
+    ens, obs, act, _ = fitted
+    r_t, r_r = uncertainties(ens, obs, act)
+    # data noise: 0.02 per state dimension (L2 over 4 dims: 0.04) and 0.02 on rewards
+    assert 0.02 < np.median(r_t) < 0.12
+    assert 0.01 < np.median(r_r) < 0.08
+    mean, std = ens.predict(obs[:5], act[:5])
+    assert mean.shape == std.shape == (5, 5, 5)
+
+
+def test_ensemble_members_differ_and_seed_reproduces():
+    a = GaussianEnsemble(3, 2, members=4, hidden=8, seed=1)
+    b = GaussianEnsemble(3, 2, members=4, hidden=8, seed=1)
+    w = a.layers[0].weight
+    assert torch.equal(w, b.layers[0].weight)
+    assert not torch.equal(w[0], w[1])
+
+
+def test_ensemble_rejects_bad_input():
+    cfg = IntrospectSettings(n_ens=2, ens_hidden=8, ens_epochs=1)
+    obs = np.zeros((4, 3), np.float32)
+    with pytest.raises(ValueError, match="actions must lie in 0..1"):
+        fit_ensemble(obs, np.array([0, 1, 2, 0]), obs, np.zeros(4), 2, cfg, seed=0)
+    with pytest.raises(ValueError, match="next_obs"):
+        fit_ensemble(obs, np.zeros(4, int), obs[:3], np.zeros(4), 2, cfg, seed=0)
+    with pytest.raises(ValueError, match="NaN"):
+        fit_ensemble(np.full((4, 3), np.nan, np.float32), np.zeros(4, int), obs, np.zeros(4), 2, cfg, seed=0)
+
+
+# ---------------------------------------------------------------- penalties and dataset
+
+
+def test_penalties_follow_the_formula():
+    r = np.array([1.0, 0.0, -1.0], np.float32)
+    r_t = np.array([0.2, 0.0, 1.0], np.float32)
+    r_r = np.array([0.4, 2.0, 0.0], np.float32)
+    out = penalised_rewards(r, r_t, r_r, eta_t=0.5, eta_r=0.25)
+    np.testing.assert_allclose(out, [1.0 - 0.1 - 0.1, -0.5, -1.5], rtol=1e-6)
+    assert out.dtype == np.float32
+    np.testing.assert_array_equal(penalised_rewards(r, r_t, r_r, 0.0, 0.0), r)
+    with pytest.raises(ValueError, match="one length"):
+        penalised_rewards(r, r_t[:2], r_r, 0.5, 0.5)
+    with pytest.raises(ValueError, match="non-negative"):
+        penalised_rewards(r, -r_t, r_r, 0.5, 0.5)
+
+
+def test_dataset_keeps_every_given_transition():
+    obs = np.arange(5, dtype=np.float32)[:, None]
+    nxt = obs + 1
+    nxt[1] = 7.0  # a break: row 2 does not start where row 1 ended
+    term = np.array([0, 0, 0, 0, 1], bool)
+    tout = np.array([0, 0, 1, 0, 0], bool)  # horizon cut after row 2
+    ds = build_dataset(obs, np.zeros(5, int), np.arange(5, dtype=np.float32), term, tout, 2, next_obs=nxt)
+    pairs = sorted((float(e.observations[i, 0]), float(e.rewards[i, 0])) for e in ds.episodes
+                   for i in range(e.transition_count))
+    assert pairs == [(float(i), float(i)) for i in range(5)]
+    succ = {float(e.observations[i, 0]): float(e.observations[i + 1, 0]) for e in ds.episodes
+            for i in range(e.size() - 1)}
+    assert succ[1.0] == 7.0 and succ[2.0] == 3.0
+    without = build_dataset(obs, np.zeros(5, int), np.zeros(5, np.float32), term, tout, 2)
+    assert without.transition_count == 4  # d3rlpy alone drops the row cut at the horizon
+    with pytest.raises(ValueError, match="last row ends no episode"):
+        build_dataset(obs, np.zeros(5, int), np.zeros(5), np.zeros(5, bool), np.zeros(5, bool), 2)
+    with pytest.raises(ValueError, match="both terminal and timeout"):
+        build_dataset(obs, np.zeros(5, int), np.zeros(5), term, term, 2)
+
+
+# ---------------------------------------------------------------- CIQL
+
+
+def _chain_data(seed: int, length: int = 4, horizon: int = 8, episodes: int = 150):
+    """Chain MDP: actions left/stay/right; reaching the right end pays 1 and ends the episode."""
+    rng = np.random.default_rng(seed)
+    rows: list[tuple] = []
+    for _ in range(episodes):
+        s = int(rng.integers(0, length - 1))
+        for t in range(horizon):
+            a = int(rng.integers(3))
+            s2 = min(max(s + a - 1, 0), length - 1)
+            done = s2 == length - 1
+            rows.append((np.eye(length, dtype=np.float32)[s], a, float(done), done, t == horizon - 1 and not done,
+                         np.eye(length, dtype=np.float32)[s2]))
+            s = s2
+            if done:
+                break
+    obs, act, rew, term, tout, nxt = (np.array(col) for col in zip(*rows, strict=True))
+    return obs, act, rew.astype(np.float32), term, tout, nxt
+
+
+def _chain_success(choose, length: int = 4, horizon: int = 8) -> float:
+    """Fraction of start states 0..length-2 from which `choose(state)` reaches the goal within the horizon."""
+    wins = 0
+    for start in range(length - 1):
+        s = start
+        for _ in range(horizon):
+            s = min(max(s + choose(s) - 1, 0), length - 1)
+            if s == length - 1:
+                wins += 1
+                break
+    return wins / (length - 1)
+
+
+def test_tiny_ciql_beats_random_on_a_chain(tmp_path):
+    obs, act, rew, term, tout, nxt = _chain_data(seed=0)
+    cfg = IntrospectSettings(steps=600, checkpoint_interval=300, hidden=32, batch_size=32, lr=1e-3, alpha=1.0,
+                             target_update_interval=25, gamma=0.9)
+    calls: list[tuple[int, int]] = []
+    paths = train_ciql(obs, act, rew, term, tout, 3, cfg, tmp_path, seed=0, progress=lambda i, n: calls.append((i, n)),
+                       r_t=np.zeros(len(rew)), r_r=np.zeros(len(rew)), next_obs=nxt)
+    assert [p.name for p in paths] == ["policy_000300.pt", "policy_000600.pt"]
+    assert (tmp_path / "model_000600.d3").is_file()
+    assert calls[-1] == (600, 600)
+    policy = load_policy(paths[-1])
+    assert policy.meta["step"] == 600 and policy.meta["algo"] == "ciql"
+    greedy = _chain_success(lambda s: int(policy.action_probs(np.eye(4, dtype=np.float32)[s], [0, 1, 2]).argmax()))
+    rng = np.random.default_rng(1)
+    random_rate = np.mean([_chain_success(lambda s: int(rng.integers(3))) for _ in range(200)])
+    assert greedy == 1.0 > random_rate
+
+
+@pytest.mark.slow
+def test_penalties_steer_ciql_away_from_inconsistent_rewards(tmp_path):
+    """One state; action 0's imagined reward is 1.5 or 0.1 at random (mean 0.8), action 1's is always 0.5.
+
+    Plain CQL follows the mean and picks action 0; the ensemble sees action 0's reward spread, and CIQL's
+    penalised backup picks the consistent action 1.
+    """
+    rng = np.random.default_rng(0)
+    n = 600
+    obs = np.ones((n, 2), np.float32)
+    act = rng.integers(0, 2, size=n)
+    # spread kept under the Huber loss's delta of 1 (d3rlpy's TD loss), where Q fits the mean reward
+    rew = np.where(act == 0, rng.choice([1.5, 0.1], size=n), 0.5).astype(np.float32)
+    nxt = np.zeros_like(obs)
+    term = np.ones(n, bool)
+    tout = np.zeros(n, bool)
+    cfg = IntrospectSettings(n_ens=3, ens_hidden=16, ens_epochs=30, batch_size=64, steps=600,
+                             checkpoint_interval=600, hidden=16, lr=3e-3, alpha=0.5, eta_r=1.0, eta_t=0.5)
+    ens = fit_ensemble(obs, act, nxt, rew, 2, cfg, seed=0)
+    r_t, r_r = uncertainties(ens, obs, act)
+    assert r_r[act == 0].mean() > 0.4 > 0.25 > r_r[act == 1].mean()
+    state = np.ones(2, np.float32)
+    ciql = load_policy(train_ciql(obs, act, rew, term, tout, 2, cfg, tmp_path / "ciql", 0, r_t=r_t, r_r=r_r)[-1])
+    cql = load_policy(train_cql(obs, act, rew, term, tout, 2, cfg, tmp_path / "cql", 0)[-1])
+    assert ciql.action_probs(state, [0, 1]).argmax() == 1
+    assert cql.action_probs(state, [0, 1]).argmax() == 0
+
+
+def test_train_rejects_half_given_uncertainties(tmp_path):
+    obs, act, rew, term, tout, _ = _chain_data(seed=0, episodes=5)
+    with pytest.raises(ValueError, match="both r_t and r_r"):
+        train_ciql(obs, act, rew, term, tout, 3, IntrospectSettings(steps=1), tmp_path, 0, r_t=np.zeros(len(rew)))
+
+
+# ---------------------------------------------------------------- policy
+
+
+def test_policy_round_trip_and_masking(tmp_path):
+    torch.manual_seed(0)
+    net = PolicyNet(obs_dim=5, n_actions=4, hidden=[8, 8])
+    with torch.no_grad():
+        net.critics[0][-1].bias.copy_(torch.tensor([0.0, 0.0, 10.0, 5.0]))
+        net.critics[0][-1].weight.zero_()
+    path = tmp_path / "p.pt"
+    save_policy(net, path, {"note": "x"})
+    back = load_policy(path)
+    vecs = np.random.default_rng(0).random((6, 5)).astype(np.float32)
+    np.testing.assert_allclose(back.q_values(vecs), net.q_values(vecs), rtol=1e-6)
+    assert back.meta == {"note": "x"}
+    np.testing.assert_array_equal(back.action_probs(vecs[0], [0, 1, 2, 3]), [0, 0, 1, 0])
+    np.testing.assert_array_equal(back.action_probs(vecs[0], [0, 1, 3]), [0, 0, 0, 1])
+    np.testing.assert_array_equal(back.action_probs(vecs[0], [1]), [0, 1, 0, 0])
+    masks = np.ones((6, 4), bool)
+    masks[1, 2] = False
+    masks[2, 2:] = False
+    assert back.act_batch(vecs, masks).tolist() == [2, 3, 0, 2, 2, 2]
+    with pytest.raises(ValueError, match="outside 0..3"):
+        back.action_probs(vecs[0], [4])
+    with pytest.raises(ValueError, match="legal is empty"):
+        back.action_probs(vecs[0], [])
+    with pytest.raises(ValueError, match="expected \\(5,\\)"):
+        back.action_probs(np.zeros(3), [0])
+    masks[3] = False
+    with pytest.raises(ValueError, match="no legal action: \\[3\\]"):
+        back.act_batch(vecs, masks)
+    with pytest.raises(ValueError, match="JSON"):
+        save_policy(net, path, {"bad": object()})
+    (tmp_path / "junk.pt").write_text("not a policy")
+    with pytest.raises(ValueError, match="junk.pt"):
+        load_policy(tmp_path / "junk.pt")
+
+
+def test_saved_policy_matches_d3rlpy_q_values(tmp_path):
+    obs, act, rew, term, tout, nxt = _chain_data(seed=2, episodes=20)
+    cfg = IntrospectSettings(steps=20, checkpoint_interval=20, hidden=16, batch_size=16)
+    train_cql(obs, act, rew, term, tout, 3, cfg, tmp_path, seed=0, next_obs=nxt)
+    import d3rlpy
+
+    algo = d3rlpy.load_learnable(str(tmp_path / "model_000020.d3"))
+    policy = load_policy(tmp_path / "policy_000020.pt")
+    x = np.eye(4, dtype=np.float32)
+    expected = np.stack([algo.predict_value(x, np.full(4, a)) for a in range(3)], axis=1)
+    np.testing.assert_allclose(policy.q_values(x), expected, rtol=1e-5, atol=1e-6)
+    np.testing.assert_array_equal(policy.act_batch(x, np.ones((4, 3), bool)), algo.predict(x))

@@ -1,0 +1,120 @@
+"""Context-length handling: a prompt too long for its model is cut at a paragraph boundary (where the
+caller names a section that may be cut) or refused with a clear message, never sent to fail."""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable
+from typing import Any
+
+import litellm
+
+from uri_core.llm.errors import ProviderError
+
+Messages = list[dict[str, Any]]
+
+
+class ContextLengthError(ProviderError):
+    """The prompt does not fit the model's context window."""
+
+
+def _is_local(model: str) -> bool:
+    return model.startswith("local/")
+
+
+def context_window(model: str, extra: dict[str, Any] | None = None) -> int | None:
+    """The most prompt tokens `model` takes, where known: the GGUF's n_ctx, or litellm's max_input_tokens."""
+    extra = extra or {}
+    if extra.get("max_input_tokens"):
+        return int(extra["max_input_tokens"])
+    if _is_local(model):
+        from uri_core.llm import local
+        return local.context_window(model, extra.get("n_ctx"))
+    if model.startswith("sim/"):
+        return None
+    try:
+        info = litellm.get_model_info(model)
+    except Exception:  # litellm raises for models it has not mapped; their window is unknown
+        return None
+    value = info.get("max_input_tokens")
+    return int(value) if value else None
+
+
+def token_counter(model: str, extra: dict[str, Any] | None = None) -> Callable[[Messages], int]:
+    """How `model` counts a prompt's tokens (its own tokenizer for a local model, litellm's otherwise)."""
+    if _is_local(model):
+        from uri_core.llm import local
+        n_ctx = (extra or {}).get("n_ctx")
+        return lambda messages: local.count_tokens(model, messages, n_ctx)
+    return lambda messages: int(litellm.token_counter(model=model, messages=messages))
+
+
+def _cut(messages: Messages, tag: str, keep: int) -> Messages | None:
+    """The messages with section <tag> of the first user message cut to its first `keep` paragraphs."""
+    out = [dict(m) for m in messages]
+    for message in out:
+        if message.get("role") != "user":
+            continue
+        content = str(message.get("content", ""))
+        found = re.search(rf"<{tag}>\n?(.*?)\n?</{tag}>", content, re.DOTALL)
+        if found is None:
+            return None
+        paragraphs = [p for p in re.split(r"\n\s*\n", found.group(1)) if p.strip()]
+        if keep >= len(paragraphs) or keep < 1:
+            return None
+        body = "\n\n".join(paragraphs[:keep])
+        message["content"] = content[:found.start(1)] + body + content[found.end(1):]
+        return out
+    return None
+
+
+def answer_reserve(model: str, max_tokens: int | None) -> int:
+    """Tokens kept free for the answer: a local model's window holds prompt and answer together."""
+    if max_tokens:
+        return max_tokens
+    if _is_local(model):
+        from uri_core.llm.local import DEFAULT_MAX_TOKENS
+        return DEFAULT_MAX_TOKENS
+    return 0
+
+
+def fit(model: str, messages: Messages, *, max_tokens: int | None = None, cut: str | None = None,
+        extra: dict[str, Any] | None = None, stage: str = "") -> Messages:
+    """`messages` if they fit the model's window less the answer's tokens; else, where `cut` names a
+    section, that section cut at the last paragraph boundary that fits; else ContextLengthError."""
+    window = context_window(model, extra)
+    if window is None:
+        return messages
+    reserve = answer_reserve(model, max_tokens) if _is_local(model) else 0
+    budget = window - reserve
+    count = token_counter(model, extra)
+    used = count(messages)
+    if used <= budget:
+        return messages
+    if cut:
+        n_paragraphs = _paragraph_count(messages, cut)
+        for keep in range(n_paragraphs - 1, 0, -1):
+            shorter = _cut(messages, cut, keep)
+            if shorter is not None and count(shorter) <= budget:
+                return shorter
+    where = f" even cut to one paragraph of <{cut}>" if cut else ""
+    raise ContextLengthError(
+        f"prompt of {used} tokens does not fit {model}'s context window of {window} tokens "
+        f"({reserve} kept for the answer){where}; use a model with a longer context, or shorter input "
+        f"(understand.max_segment_chars)", stage=stage)
+
+
+def _paragraph_count(messages: Messages, tag: str) -> int:
+    for message in messages:
+        if message.get("role") == "user":
+            found = re.search(rf"<{tag}>\n?(.*?)\n?</{tag}>", str(message.get("content", "")), re.DOTALL)
+            return len([p for p in re.split(r"\n\s*\n", found.group(1)) if p.strip()]) if found else 0
+    return 0
+
+
+def is_context_error(err: Exception) -> bool:
+    """A provider's refusal that means the prompt was too long."""
+    if isinstance(err, litellm.ContextWindowExceededError):
+        return True
+    return bool(re.search(r"context (length|window)|maximum context|too many tokens|prompt is too long",
+                          str(err), re.I))

@@ -1,0 +1,1 @@
+"""Rehearsing (section 5.3): knowledge scopes, retrieval by scope, instantiation, imaginary rollouts."""

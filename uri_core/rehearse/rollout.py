@@ -1,0 +1,145 @@
+"""Algorithm 3: knowledge-based rollouts in the imagination of the policy, dynamics and reward LLMs.
+
+Every step is seen from the learner: it is to move in `state`, picks `action` (policy LLM), the
+dynamics LLM imagines the state where the learner moves again (its move and the opponent's reply)
+or the end of the game, and the reward LLM scores the move. The game checks each proposal; a wrong
+one is re-asked within a bound and, if still wrong, kept with its validity flag (introspection must
+see the model's errors), and the trajectory ends there because nothing sound follows from it.
+"""
+
+from __future__ import annotations
+
+import asyncio
+from dataclasses import dataclass
+
+import numpy as np
+
+from uri_core import prompts
+from uri_core.domain import Domain, DomainError
+from uri_core.llm.gateway import AnswerRejected, Gateway
+from uri_core.rehearse.retrieve import Retriever
+from uri_core.schemas import KINDS, DynamicsAnswer, InstantiateAnswer, PolicyAnswer, RewardAnswer, Transition, stable_id
+from uri_core.settings import Settings
+
+STAGE = "rehearse"
+
+
+def call_seed(*parts: object) -> int:
+    return int(stable_id(*parts), 16) % (2**31)
+
+
+@dataclass
+class Rehearsal:
+    """What a rollout needs; built once per batch."""
+
+    domain: Domain
+    gateway: Gateway
+    retriever: Retriever
+    settings: Settings
+
+    def model(self, role: str) -> str:
+        return self.gateway.role_model(role).model or ""
+
+
+async def instantiate(r: Rehearsal, state: dict, kind: str, seed: int | None) -> tuple[str, list[str], str]:
+    """(instantiated code, ids of the pieces it came from, thought) for one (state, kind)."""
+    text = r.domain.state_text(state)
+    pieces = await asyncio.to_thread(r.retriever.retrieve, text, kind)
+    messages = prompts.build("instantiate", r.domain.sim_info, kind,
+                             knowledge=[{"id": p.id, "title": p.title, "code": p.code} for p in pieces],
+                             observation=text, state_json=state)
+    answer = await r.gateway.acomplete(stage=STAGE, role="instantiate", messages=messages,
+                                       response_model=InstantiateAnswer, seed=seed)
+    return answer.value.code, [p.id for p in pieces], answer.value.thought
+
+
+def rejecting(check):
+    """Turn a game's DomainError into the gateway's re-ask signal."""
+    def wrapped(answer):
+        try:
+            check(answer)
+        except DomainError as err:
+            raise AnswerRejected(str(err)) from err
+    return wrapped
+
+
+async def rollout(r: Rehearsal, trajectory_id: str, initial: dict) -> list[Transition]:
+    d, s = r.domain, r.settings
+    horizon, reuse = s.rehearse.horizon, max(1, s.rehearse.instantiate_reuse)
+    models = {role: r.model(role) for role in ("instantiate", "policy", "dynamics", "reward")}
+    state = initial
+    code: dict[str, str] = {}
+    used: dict[str, list[str]] = {}
+    out: list[Transition] = []
+    for step in range(horizon):
+        if d.is_terminal(state):
+            break
+        if step % reuse == 0:
+            results = await asyncio.gather(*[instantiate(r, state, kind, call_seed(trajectory_id, step, kind))
+                                             for kind in KINDS])
+            for kind, (kind_code, ids, _) in zip(KINDS, results, strict=True):
+                code[kind], used[kind] = kind_code, ids
+        text = d.state_text(state)
+        legal = d.legal_actions(state)
+
+        policy = await r.gateway.acomplete(
+            stage=STAGE, role="policy", response_model=PolicyAnswer, seed=call_seed(trajectory_id, step, "policy"),
+            messages=prompts.build("policy", d.sim_info, "policy", knowledge=code["policy"], observation=text,
+                                   state_json=state, legal_actions=legal),
+            check=rejecting(lambda a: d.check_action(state, a.action)))
+        action = policy.value.action
+
+        canonical: dict = {}
+
+        def check_dynamics(a: DynamicsAnswer) -> None:
+            nxt = d.check_next_state(state, action, a.next_state)
+            if d.is_terminal(nxt) != a.terminal:
+                raise DomainError(f"terminal is {a.terminal}, but in the state you gave the game is "
+                                  f"{'over' if d.is_terminal(nxt) else 'not over'}")
+            canonical.clear()
+            canonical.update(nxt)
+
+        dynamics = await r.gateway.acomplete(
+            stage=STAGE, role="dynamics", response_model=DynamicsAnswer,
+            seed=call_seed(trajectory_id, step, "dynamics"),
+            messages=prompts.build("dynamics", d.sim_info, "dynamics", knowledge=code["dynamics"], observation=text,
+                                   state_json=state, action=action),
+            # After an illegal action there is no sound next state to insist on: no re-asks then.
+            check=rejecting(check_dynamics) if policy.valid else None)
+        state_valid = dynamics.valid and policy.valid
+        next_state = dict(canonical) if dynamics.valid else dynamics.value.next_state
+        terminal = bool(dynamics.value.terminal)
+
+        reward = await r.gateway.acomplete(
+            stage=STAGE, role="reward", response_model=RewardAnswer, seed=call_seed(trajectory_id, step, "reward"),
+            messages=prompts.build("reward", d.sim_info, "reward", knowledge=code["reward"], observation=text,
+                                   state_json=state, action=action, next_state_json=next_state))
+
+        out.append(Transition(
+            trajectory_id=trajectory_id, step=step, state=state, state_vec=d.state_vector(state).tolist(),
+            action=action, reward=float(reward.value.reward), next_state=next_state,
+            next_state_vec=_vector_or_zeros(d, next_state).tolist(), terminal=terminal,
+            thoughts={"policy": policy.value.thought, "dynamics": dynamics.value.thought,
+                      "reward": reward.value.thought},
+            knowledge_ids=sorted({i for ids in used.values() for i in ids}), models=models,
+            action_valid=policy.valid, state_valid=state_valid, reward_valid=reward.valid))
+        if terminal or not state_valid:
+            break
+        state = next_state
+    return out
+
+
+def _vector_or_zeros(d: Domain, state: dict) -> np.ndarray:
+    try:
+        return d.state_vector(state)
+    except (DomainError, KeyError, TypeError, ValueError, IndexError):
+        return np.zeros(d.state_dim, dtype=np.float32)
+
+
+def trajectory_ids(domain: str, seed: int, n: int) -> list[str]:
+    return [f"t{i:06d}-{stable_id(domain, seed, i, length=8)}" for i in range(n)]
+
+
+async def rollout_batch(r: Rehearsal, ids: list[str], initial_states: list[dict]) -> list[Transition]:
+    results = await asyncio.gather(*[rollout(r, t, s) for t, s in zip(ids, initial_states, strict=True)])
+    return [tr for traj in results for tr in traj]

@@ -1,0 +1,45 @@
+"""Algorithm 1 (code extractor): read paragraphs in order, accumulating context, and ask for knowledge.
+
+The context grows by one paragraph per call. An answer "none" clears it (the paper's rule); "more"
+and "knowledge" keep it, and it never holds more than `max_more_text + 1` paragraphs (the oldest is
+dropped). A piece that the growing context yields again is the same piece (its id is a hash of kind,
+title and code); it keeps the ids of every segment it came from.
+"""
+
+from __future__ import annotations
+
+from uri_core import prompts
+from uri_core.domain import Domain
+from uri_core.llm.gateway import Gateway
+from uri_core.schemas import ExtractAnswer, Knowledge, Segment, stable_id
+from uri_core.settings import Settings
+
+
+def piece_id(kind: str, round_: int, title: str, code: str, parents: list[str] | None = None) -> str:
+    return stable_id(kind, round_, title.strip(), code.strip(), sorted(parents or []))
+
+
+async def extract_batch(segments: list[Segment], kind: str, gateway: Gateway, domain: Domain,
+                        settings: Settings) -> list[Knowledge]:
+    """Knowledge of one kind from a run of consecutive segments; the context starts empty."""
+    bound = settings.understand.max_more_text + 1
+    found: dict[str, Knowledge] = {}
+    context: list[Segment] = []
+    for segment in segments:
+        context = [*context, segment][-bound:]
+        messages = prompts.build("extract", domain.sim_info, kind, text="\n\n".join(s.text for s in context))
+        answer = (await gateway.acomplete(stage="understand", role="extract", messages=messages,
+                                          response_model=ExtractAnswer)).value
+        if answer.status == "none":
+            context = []
+        elif answer.status == "knowledge":
+            source = [s.id for s in context]
+            for snippet in answer.snippets:
+                pid = piece_id(kind, 0, snippet.title, snippet.code)
+                if pid in found:
+                    piece = found[pid]
+                    piece.segment_ids = list(dict.fromkeys([*piece.segment_ids, *source]))
+                else:
+                    found[pid] = Knowledge(id=pid, kind=kind, round=0, title=snippet.title.strip(),
+                                           code=snippet.code.strip(), segment_ids=source)
+    return list(found.values())
