@@ -50,7 +50,9 @@ def _fmt(value: Any) -> str:
 
 
 def fail(message: str, code: int = 1) -> None:
-    console.print(f"[red]error:[/red] {message}")
+    from rich.markup import escape
+
+    console.print(f"[red]error:[/red] {escape(message)}", soft_wrap=True)  # one line, "[stage]" kept
     raise typer.Exit(code)
 
 

@@ -94,14 +94,17 @@ def introspect(domain: str = DOMAIN, preset: str = PRESET, workspace: str = WORK
     emit(_guarded(introspect_flow, domain, preset, None, workspace), as_json)
 
 
+STAGE_COLUMNS = ("calls", "cache_hits", "reasks", "never_valid", "tokens", "seconds")
+
+
 def _print_summary(summary: dict[str, Any], as_json: bool) -> None:
     if as_json:
         emit(summary, True)
         return
-    emit({"evaluation": summary["evaluation"]}, False)
-    stages = [{"stage": k, **{f: v for f, v in s.items() if not isinstance(v, dict | list)}}
-              for k, s in summary["stages"].items()]
-    emit({"stages": stages}, False)
+    evaluation = [{k: r[k] for k in ("policy", "opponent", "win", "draw", "loss", "net", "exact")}
+                  for r in summary["evaluation"]]
+    stages = [{"stage": k, **{f: s.get(f) for f in STAGE_COLUMNS}} for k, s in summary["stages"].items()]
+    emit({"evaluation": evaluation, "stages": stages}, False)
     console.print(f"reports: {summary['reports']}\nworkspace: {summary['workspace']}")
 
 
@@ -143,3 +146,23 @@ def play(domain: str = typer.Argument("tictactoe"), policy: str = typer.Option(N
     if not Path(policy).exists():
         fail(f"no policy file {policy}")
     _guarded(play_terminal, domain, policy)
+
+
+@app.command()
+def serve(domain: str = typer.Option(None, "--domain", help="default domain of every deployment"),
+          preset: str = typer.Option(None, "--preset", help="default preset of every deployment"),
+          model: str = MODEL, workspace: str = WORKSPACE,
+          schedules: bool = typer.Option(True, "--schedules/--no-schedules", help="keep the cron schedules"),
+          limit: int = typer.Option(None, "--limit", min=1, help="most flow runs at once")) -> None:
+    """Serve the deployments of deployments/prefect.yaml from this process (needs PREFECT_API_URL)."""
+    from flows.serve import DeploymentsError, serve_all
+    from uri_core.llm.gateway import prefect_api_url
+
+    if prefect_api_url() is None:
+        fail("uri serve needs a Prefect server: start one (prefect server start --host 127.0.0.1) and "
+             "set PREFECT_API_URL=http://127.0.0.1:4200/api")
+    params = {"domain": domain, "preset": preset, "model": model, "workspace": workspace}
+    try:
+        serve_all(params, schedules, limit)
+    except DeploymentsError as err:
+        fail(str(err))

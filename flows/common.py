@@ -92,7 +92,19 @@ def cached(task: Any, settings: Settings) -> Any:
         cache_policy=(INPUTS + TASK_SOURCE).configure(key_storage=str(root / "cache-keys")),
         retries=TASK_RETRIES,
         retry_delay_seconds=[1, 5],
+        retry_condition_fn=worth_retrying,
     )
+
+
+def worth_retrying(task: Any, task_run: Any, state: Any) -> bool:
+    """A task retry helps after transient trouble, never after bad credentials or a refused prompt."""
+    from uri_core.llm.context import ContextLengthError
+    from uri_core.llm.errors import MissingCredentialsError
+    from uri_core.llm.gateway import AuthenticationFailed, ContentFilterError
+
+    error = state.result(raise_on_failure=False)
+    return not isinstance(error, AuthenticationFailed | MissingCredentialsError | ContentFilterError
+                          | ContextLengthError)
 
 
 def usage_rows(rt: Runtime, stage: str | None = None) -> list[dict[str, Any]]:
@@ -117,10 +129,11 @@ def markdown_table(rows: list[dict[str, Any]]) -> str:
 
 def preflight(domain: str, settings: Settings, book: str | None = None) -> Runtime:
     """Fail before any work: an unknown domain, a missing API key, a bad book path, an unusable workspace."""
+    from uri_core.llm.gateway import check_credentials
     from uri_core.settings import ROLES
     from uri_core.understand.ingest import book_files
 
-    rt = runtime(domain, settings)
-    rt.gateway.check_credentials(ROLES)
-    book_files(Path(book) if book else rt.domain.book_path())
-    return rt
+    game = load_domain(domain)
+    check_credentials(settings, domain, ROLES)
+    book_files(Path(book) if book else game.book_path())
+    return runtime(domain, settings)  # the first step that writes to the workspace

@@ -27,8 +27,8 @@ from uri_core.schemas import MatchResult
 from uri_core.settings import Settings
 
 LAST = "uri (last checkpoint)"
-BEST = "uri (mean of best {k} checkpoints, selected on this score)"
-BEHAVIOUR = "llm-behaviour (the data's policy)"
+BEST = "uri (best-{k} mean, optimistic)"  # checkpoints chosen on the very score reported
+BEHAVIOUR = "llm-behaviour (data policy)"
 
 
 def opponent_player(rt: Runtime, name: str) -> Opponent:

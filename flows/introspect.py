@@ -13,7 +13,7 @@ from prefect import flow, get_run_logger, task
 from prefect.artifacts import create_markdown_artifact
 
 from flows.common import settings_for, cached, markdown_table, runtime
-from flows.reports import write_json
+from flows.reports import plot_tsne, real_states, write_json
 from flows.rehearse import dataset_dir
 from uri_core.rehearse.dataset import arrays, read_dataset, write_table
 from uri_core.settings import Settings
@@ -52,7 +52,7 @@ def ciql_task(domain: str, settings: Settings, fingerprint: str, steps: int) -> 
     rewards = penalised_rewards(a["rewards"], r_t, r_r, cfg.eta_t, cfg.eta_r)
     out = models_dir(settings)
     paths = train_ciql(a["obs"], a["actions"], rewards, a["terminals"], a["timeouts"], rt.domain.n_actions, cfg, out,
-                       settings.seed)
+                       settings.seed, next_obs=a["next_obs"])
     return [str(p) for p in paths]
 
 
@@ -72,6 +72,11 @@ def run_introspect(domain: str, settings: Settings) -> dict[str, Any]:
     scored = table.append_column("r_t", pa.array(r_t, pa.float32())).append_column("r_r", pa.array(r_r, pa.float32()))
     write_table(settings.workspace / "datasets" / "imaginary_scored.parquet", scored)
     log.info("uncertainty: R_T mean %.3f max %.3f, R_R mean %.3f max %.3f", r_t.mean(), r_t.max(), r_r.mean(), r_r.max())
+    rt = runtime(domain, settings)
+    if rt.domain.reference_player:
+        states = real_states(rt.domain, rt.domain.reference_player, 1500, settings.seed)
+        plot_tsne(arrays(table)["obs"], r_t + r_r, [rt.domain.state_vector(s) for s in states],
+                  settings.workspace / "reports" / "states_tsne.png", settings.seed)
     checkpoints = cached(ciql_task, settings)(domain, settings, fingerprint, settings.introspect.steps)
     cfg = settings.introspect
     result = {"transitions": table.num_rows, "r_t_mean": float(r_t.mean()), "r_r_mean": float(r_r.mean()),

@@ -79,3 +79,53 @@ def plot_evaluation(rows: list[dict[str, Any]], path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def real_states(domain: Any, player_name: str, n: int, seed: int) -> list[dict[str, Any]]:
+    """States where the learner is to move, from `player_name` playing itself in the real environment."""
+    import numpy as np
+
+    factories = domain.opponents()
+    player, opponent = factories[player_name](), factories[player_name]()
+    env = domain.make_env(opponent=opponent)
+    rng = np.random.default_rng(seed)
+    states: list[dict[str, Any]] = []
+    game = 0
+    while len(states) < n:
+        _, info = env.reset(seed=seed + game)
+        game += 1
+        done = False
+        while not done and len(states) < n:
+            states.append(info["state"])
+            _, _, terminated, truncated, info = env.step(player.act(info["state"], rng))
+            done = terminated or truncated
+    env.close()
+    return states
+
+
+def plot_tsne(imaginary: Any, uncertainty: Any, real: Any, path: Path, seed: int = 0, max_points: int = 1500) -> None:
+    """Paper figure 6: imaginary states (split at the median uncertainty) beside real states, by t-SNE."""
+    import numpy as np
+    from sklearn.manifold import TSNE
+
+    rng = np.random.default_rng(seed)
+    take = rng.permutation(len(imaginary))[:max_points]
+    imag, unc = np.asarray(imaginary)[take], np.asarray(uncertainty)[take]
+    real = np.asarray(real)[rng.permutation(len(real))[:max_points]]
+    points = np.concatenate([imag, real])
+    emb = TSNE(n_components=2, init="pca", random_state=seed, perplexity=min(30, len(points) - 1)).fit_transform(points)
+    low = unc <= np.median(unc)
+    e_imag, e_real = emb[: len(imag)], emb[len(imag):]
+    plt = _pyplot()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig, ax = plt.subplots(figsize=(6, 5))
+    ax.scatter(*e_real.T, s=6, c="tab:gray", alpha=0.5, label="real states")
+    ax.scatter(*e_imag[low].T, s=6, c="tab:blue", alpha=0.6, label="imaginary, lower half of uncertainty")
+    ax.scatter(*e_imag[~low].T, s=6, c="tab:red", alpha=0.6, label="imaginary, upper half of uncertainty")
+    ax.set_title("Imaginary and real states (t-SNE)")
+    ax.legend(fontsize=7)
+    ax.set_xticks([])
+    ax.set_yticks([])
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

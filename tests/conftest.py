@@ -72,3 +72,31 @@ def make_gateway(clean_env: Path, echo_sim: None, tmp_path: Path) -> Callable[..
         return Gateway(Settings(home=tmp_path / name, **overrides), "toy")
 
     return make
+
+
+@pytest.fixture(scope="session")
+def prefect_harness(tmp_path_factory: pytest.TempPathFactory):
+    """One isolated Prefect database for the session, with task results stored under a temporary folder."""
+    from prefect.testing.utilities import prefect_test_harness
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("PREFECT_LOCAL_STORAGE_PATH", str(tmp_path_factory.mktemp("prefect-storage")))
+        with prefect_test_harness(server_startup_timeout=90):
+            yield
+
+
+@pytest.fixture(scope="session")
+def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    """One `uri run tictactoe --preset tiny --json` for the session (about 2 minutes on two cores):
+    {"workspace", "returncode", "stdout", "stderr"}. Its Prefect database and results are temporary."""
+    import os
+    import subprocess
+    import sys
+
+    root = tmp_path_factory.mktemp("tiny-run")
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("URI_", "PREFECT_"))}
+    env |= {"PREFECT_HOME": str(root / "prefect-home"), "PREFECT_LOCAL_STORAGE_PATH": str(root / "prefect-storage")}
+    workspace = root / "ws"
+    done = subprocess.run([sys.executable, "-m", "flows.cli", "run", "tictactoe", "--preset", "tiny", "--workspace",
+                           str(workspace), "--json"], cwd=root, env=env, capture_output=True, text=True, timeout=900)
+    return {"workspace": workspace, "returncode": done.returncode, "stdout": done.stdout, "stderr": done.stderr}

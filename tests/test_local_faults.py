@@ -216,3 +216,13 @@ def test_unknown_role_in_uri_toml_is_named(clean_env: Path) -> None:
     (clean_env / "uri.toml").write_text('[models.instantiation]\nmodel = "openai/gpt-4"\n', encoding="utf-8")
     with pytest.raises(ValueError, match="unknown role.*instantiation"):
         Settings()
+
+
+def test_raw_control_characters_in_grammar_output_are_re_encoded() -> None:
+    # llama-cpp-python's JSON-schema grammar admits a raw newline inside a string; strict JSON does not
+    raw = '{"title": "centre", "code": "def policy(board):\n    return 4"}'
+    with pytest.raises(ValueError):
+        json.loads(raw)
+    fixed = local.strict_json(raw)
+    assert json.loads(fixed) == {"title": "centre", "code": "def policy(board):\n    return 4"}
+    assert local.strict_json('{"cut": "trunc') == '{"cut": "trunc'

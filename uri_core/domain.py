@@ -73,6 +73,8 @@ class Domain(ABC):
     name: str
     n_actions: int
     state_dim: int
+    # a built-in player whose self-play gives the real states shown beside the imaginary ones (figure 6)
+    reference_player: str | None = None
 
     # ------------------------------------------------ what the prompts need
     @property

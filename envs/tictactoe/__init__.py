@@ -26,6 +26,7 @@ class TicTacToeDomain(Domain):
     name = "tictactoe"
     n_actions = 9
     state_dim = 28  # one-hot of each cell (empty, X, O) and 1.0 when X is to move
+    reference_player = "minimax-noise"
 
     @cached_property
     def sim_info(self) -> SimInfo:

@@ -9,6 +9,7 @@ cached; usage is counted per (stage, role, model) in the workspace.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import functools
 import json
 import logging
@@ -16,7 +17,7 @@ import random
 import re
 import threading
 import time
-from collections.abc import Awaitable, Callable, Iterable
+from collections.abc import AsyncIterator, Awaitable, Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Generic, TypeVar
@@ -54,6 +55,10 @@ class AnswerRejected(ValueError):
 
 class ContentFilterError(ProviderError):
     """The provider's content filter refused the prompt or cut the answer."""
+
+
+class AuthenticationFailed(ProviderError):
+    """The provider rejected the credentials (401/403): retrying cannot help."""
 
 
 @dataclass
@@ -121,6 +126,41 @@ def process_limiter(concurrency: int, rps: float | None) -> _Limiter:
     return _limiter
 
 
+def prefect_api_url() -> str | None:
+    """The Prefect API server this process talks to; None in ephemeral mode (no server to share a limit)."""
+    try:
+        from prefect.settings import get_current_settings
+    except ImportError:
+        return None
+    url = get_current_settings().api.url
+    return str(url) if url else None
+
+
+@contextlib.asynccontextmanager
+async def prefect_quota(settings: Settings) -> AsyncIterator[None]:
+    """Around one send: slots of the Prefect global concurrency limit `settings.prefect_concurrency_limit`
+    (and of its rate limit `<name>-rate` when requests_per_second is set), so that every process and flow
+    run that uses the same server shares one provider quota. Without a server only the in-process bound holds."""
+    name = settings.prefect_concurrency_limit
+    if not name or prefect_api_url() is None:
+        yield
+        return
+    from prefect.concurrency.asyncio import ConcurrencySlotAcquisitionError, concurrency, rate_limit
+
+    try:
+        async with contextlib.AsyncExitStack() as stack:
+            if settings.requests_per_second:
+                await rate_limit(f"{name}-rate", occupy=1, strict=True)
+            await stack.enter_async_context(concurrency(name, occupy=1, strict=True))
+            yield
+    except ConcurrencySlotAcquisitionError as err:
+        raise ProviderError(f"Prefect concurrency limit {name!r} is not usable on {prefect_api_url()} ({err}); "
+                            f"create it: prefect gcl create {name} --limit 8"
+                            + (f" and prefect gcl create {name}-rate --limit 1 --slot-decay-per-second "
+                               f"{settings.requests_per_second:g}" if settings.requests_per_second else ""),
+                            stage="llm") from err
+
+
 # ---------------------------------------------------------------- parsing
 
 _FENCE = re.compile(r"```(?:json)?\s*(.*?)```", re.DOTALL)
@@ -169,6 +209,26 @@ def _retry_after(err: Exception) -> float | None:
         return None
 
 
+def check_credentials(settings: Settings, domain: str, roles: Iterable[str]) -> None:
+    """Fail when a role's model is unknown to litellm or needs an API key that is not in the environment.
+    Needs no gateway, so it runs before anything is written to the workspace."""
+    for role in roles:
+        rm = settings.role(role, domain)
+        model = rm.model or ""
+        if model.startswith(IN_PROCESS_PREFIXES) or rm.api_base:
+            continue
+        try:
+            litellm.get_llm_provider(model)
+            env = litellm.validate_environment(model=model)
+        except Exception as err:  # litellm raises for models it cannot map to a provider
+            raise ProviderError(f"unknown model {model!r} for role {role}: litellm knows no provider for it "
+                                "(use provider/model, e.g. openai/gpt-4o-mini, or sim/<domain>)", stage=role) from err
+        if not env.get("keys_in_environment", True):
+            missing = ", ".join(env.get("missing_keys", [])) or "its API key"
+            raise MissingCredentialsError(f"model {model!r} for role {role} needs {missing} in the environment",
+                                          stage=role)
+
+
 # ---------------------------------------------------------------- the gateway
 
 class Gateway:
@@ -192,19 +252,7 @@ class Gateway:
 
     def check_credentials(self, roles: Iterable[str]) -> None:
         """Fail before any work when a role's model needs an API key that is not in the environment."""
-        for role in roles:
-            rm = self.role_model(role)
-            model = rm.model or ""
-            if model.startswith(IN_PROCESS_PREFIXES) or rm.api_base:
-                continue
-            try:
-                env = litellm.validate_environment(model=model)
-            except Exception as err:  # litellm raises for models it cannot map to a provider
-                raise ProviderError(f"unknown model {model!r} for role {role}: {err}", stage=role) from err
-            if not env.get("keys_in_environment", True):
-                missing = ", ".join(env.get("missing_keys", [])) or "its API key"
-                raise MissingCredentialsError(f"model {model!r} for role {role} needs {missing} in the environment",
-                                              stage=role)
+        check_credentials(self.settings, self.domain, roles)
 
     async def acomplete(self, *, stage: str, role: str, messages: list[dict[str, str]], response_model: type[T],
                         seed: int | None = None, check: Callable[[T], None] | None = None,
@@ -303,7 +351,7 @@ class Gateway:
         s = self.settings
         attempt = 0  # transient faults only: dropping JSON mode is no retry
         while True:
-            async with self.limiter:
+            async with self.limiter, prefect_quota(s):
                 try:
                     self.cache.add_usage(stage, role, model, calls=1)
                     response = await litellm.acompletion(**kwargs)
@@ -334,7 +382,7 @@ class Gateway:
                     raise ProviderError(f"{model} refused the request: {err}", stage=stage, request_key=key) from err
                 except litellm.AuthenticationError as err:
                     self.cache.add_usage(stage, role, model, failures=1)
-                    raise ProviderError(f"authentication failed for {model} (check its API key): {err}",
+                    raise AuthenticationFailed(f"authentication failed for {model} (check its API key): {err}",
                                         stage=stage, request_key=key) from err
                 except litellm.APIError as err:
                     self.cache.add_usage(stage, role, model, failures=1)

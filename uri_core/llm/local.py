@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import asyncio
 import importlib.util
+import json
 import threading
 from pathlib import Path
 from typing import Any
@@ -140,6 +141,15 @@ def chat(name: str, messages: list[dict[str, Any]], optional_params: dict[str, A
             raise CustomLLMError(400, f"context length exceeded for local model {name}: {err}") from err
 
 
+def strict_json(content: str) -> str:
+    """llama-cpp-python's schema grammar lets raw control characters (a newline) into JSON strings, which
+    strict JSON refuses; such an answer is re-encoded. Anything that does not parse is returned as it is."""
+    try:
+        return json.dumps(json.loads(content, strict=False), ensure_ascii=False)
+    except ValueError:
+        return content
+
+
 class LocalProvider(CustomLLM):
     """litellm's handler for `local/...`; it sees the model name without the prefix."""
 
@@ -149,10 +159,13 @@ class LocalProvider(CustomLLM):
         except LocalModelError as err:
             raise CustomLLMError(404, str(err)) from err
         choice = out["choices"][0]
+        content = choice["message"].get("content") or ""
+        if grammar_format(optional_params.get("response_format")):
+            content = strict_json(content)
         return litellm.ModelResponse(
             model=f"local/{model}",
             choices=[{"index": 0, "finish_reason": choice.get("finish_reason") or "stop",
-                      "message": {"role": "assistant", "content": choice["message"].get("content") or ""}}],
+                      "message": {"role": "assistant", "content": content}}],
             usage=out.get("usage") or {})
 
     def completion(self, model: str, messages: list, api_base: str, custom_prompt_dict: dict, model_response: Any,

@@ -76,6 +76,9 @@ class LocalApp:
             out = await asyncio.to_thread(local.chat, self.model, messages, params)
         except CustomLLMError as err:
             return err.status_code, _error(str(err.message), "context_length_exceeded")
+        if local.grammar_format(params.get("response_format")):
+            for choice in out["choices"]:
+                choice["message"]["content"] = local.strict_json(choice["message"].get("content") or "")
         return 200, {"id": f"chatcmpl-{uuid.uuid4().hex[:12]}", "object": "chat.completion",
                      "created": int(time.time()), "model": self.name, "choices": out["choices"],
                      "usage": out.get("usage") or {}}

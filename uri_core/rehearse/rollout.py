@@ -88,6 +88,16 @@ async def rollout(r: Rehearsal, trajectory_id: str, initial: dict) -> list[Trans
                                    state_json=state, legal_actions=legal),
             check=rejecting(lambda a: d.check_action(state, a.action)))
         action = policy.value.action
+        knowledge_ids = sorted({i for ids in used.values() for i in ids})
+        if not policy.valid:
+            # No next state or reward follows an illegal move (the simulator refuses to imagine one):
+            # keep the move, flagged, and end the trajectory.
+            out.append(Transition(
+                trajectory_id=trajectory_id, step=step, state=state, state_vec=d.state_vector(state).tolist(),
+                action=action, reward=0.0, next_state=state, next_state_vec=d.state_vector(state).tolist(),
+                terminal=False, thoughts={"policy": policy.value.thought}, knowledge_ids=knowledge_ids,
+                models=models, action_valid=False, state_valid=False, reward_valid=False))
+            break
 
         canonical: dict = {}
 
@@ -104,9 +114,8 @@ async def rollout(r: Rehearsal, trajectory_id: str, initial: dict) -> list[Trans
             seed=call_seed(trajectory_id, step, "dynamics"),
             messages=prompts.build("dynamics", d.sim_info, "dynamics", knowledge=code["dynamics"], observation=text,
                                    state_json=state, action=action),
-            # After an illegal action there is no sound next state to insist on: no re-asks then.
-            check=rejecting(check_dynamics) if policy.valid else None)
-        state_valid = dynamics.valid and policy.valid
+            check=rejecting(check_dynamics))
+        state_valid = dynamics.valid
         next_state = dict(canonical) if dynamics.valid else dynamics.value.next_state
         terminal = bool(dynamics.value.terminal)
 
@@ -121,7 +130,7 @@ async def rollout(r: Rehearsal, trajectory_id: str, initial: dict) -> list[Trans
             next_state_vec=_vector_or_zeros(d, next_state).tolist(), terminal=terminal,
             thoughts={"policy": policy.value.thought, "dynamics": dynamics.value.thought,
                       "reward": reward.value.thought},
-            knowledge_ids=sorted({i for ids in used.values() for i in ids}), models=models,
+            knowledge_ids=knowledge_ids, models=models,
             action_valid=policy.valid, state_valid=state_valid, reward_valid=reward.valid))
         if terminal or not state_valid:
             break

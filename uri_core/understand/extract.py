@@ -2,8 +2,9 @@
 
 The context grows by one paragraph per call. An answer "none" clears it (the paper's rule); "more"
 and "knowledge" keep it, and it never holds more than `max_more_text + 1` paragraphs (the oldest is
-dropped). A piece that the growing context yields again is the same piece (its id is a hash of kind,
-title and code); it keeps the ids of every segment it came from.
+dropped). While a paragraph stays in the context the model may give its knowledge again: such a
+repeat is the same piece, which then also records the newer paragraphs. The same knowledge taught
+again elsewhere in the book is a new piece; merging those is aggregation's job.
 """
 
 from __future__ import annotations
@@ -23,7 +24,8 @@ async def extract_batch(segments: list[Segment], kind: str, gateway: Gateway, do
                         settings: Settings) -> list[Knowledge]:
     """Knowledge of one kind from a run of consecutive segments; the context starts empty."""
     bound = settings.understand.max_more_text + 1
-    found: dict[str, Knowledge] = {}
+    pieces: list[Knowledge] = []
+    recent: dict[tuple[str, str], Knowledge] = {}  # pieces found since the context was last cleared
     context: list[Segment] = []
     for segment in segments:
         context = [*context, segment][-bound:]
@@ -31,15 +33,17 @@ async def extract_batch(segments: list[Segment], kind: str, gateway: Gateway, do
         answer = (await gateway.acomplete(stage="understand", role="extract", messages=messages,
                                           response_model=ExtractAnswer)).value
         if answer.status == "none":
-            context = []
+            context, recent = [], {}
         elif answer.status == "knowledge":
             source = [s.id for s in context]
             for snippet in answer.snippets:
-                pid = piece_id(kind, 0, snippet.title, snippet.code)
-                if pid in found:
-                    piece = found[pid]
+                title, code = snippet.title.strip(), snippet.code.strip()
+                if (title, code) in recent:
+                    piece = recent[(title, code)]
                     piece.segment_ids = list(dict.fromkeys([*piece.segment_ids, *source]))
-                else:
-                    found[pid] = Knowledge(id=pid, kind=kind, round=0, title=snippet.title.strip(),
-                                           code=snippet.code.strip(), segment_ids=source)
-    return list(found.values())
+                    continue
+                piece = Knowledge(id=piece_id(kind, 0, title, code, source), kind=kind, round=0, title=title,
+                                  code=code, segment_ids=source)
+                recent[(title, code)] = piece
+                pieces.append(piece)
+    return pieces

@@ -1,0 +1,208 @@
+"""Rehearsing: retrieval by scope and by plain vectors, re-asks of invalid actions, and imaginary rollouts
+checked against the real Tic-Tac-Toe game."""
+
+from __future__ import annotations
+
+import random
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from envs.tictactoe import game, rules
+from envs.tictactoe.env import TicTacToeEnv
+from envs.tictactoe.sim import TicTacToeResponder, dense_reward
+from uri_core.domain import Opponent, load_domain
+from uri_core.embed import Embedder
+from uri_core.llm.cache import ResponseCache
+from uri_core.llm.gateway import Gateway
+from uri_core.llm.sim import SimEngine, SimRequest
+from uri_core.rehearse.retrieve import Retriever
+from uri_core.rehearse.rollout import Rehearsal, rollout, rollout_batch, trajectory_ids
+from uri_core.rehearse.scope import scope_kind, scope_text
+from uri_core.schemas import KINDS, Knowledge, Transition
+from uri_core.settings import RehearseSettings, Settings, SimSettings
+from uri_core.store import Store
+from uri_core.understand.aggregate import piece_text
+
+D = load_domain("tictactoe")
+EXACT = SimSettings(policy_random_rate=0.0, dynamics_error_rate=0.0, reward_error_rate=0.0, illegal_action_rate=0.0)
+RULES = {"policy": ["take_win", "block_win", "make_fork", "take_centre", "take_corner", "take_edge"],
+         "dynamics": ["place_mark", "alternate_turns", "line_wins", "full_board_draw"],
+         "reward": ["reward_win", "reward_block"]}
+
+
+def knowledge(kind: str) -> list[Knowledge]:
+    return [Knowledge(id=f"{kind}-{name}", kind=kind, round=0, title=rules.BY_NAME[name].title,
+                      code=rules.rule_function(name), segment_ids=[f"s-{name}"]) for name in RULES[kind]]
+
+
+@pytest.fixture
+def workspace(clean_env: Path, tmp_path: Path) -> Path:
+    return tmp_path / "ws"
+
+
+def make(workspace: Path, sim: SimSettings = EXACT, scoped: bool = True, **over: Any) -> Rehearsal:
+    """A rehearsal on a store holding the rules above, their scopes (from the simulated scope LLM) and vectors."""
+    settings = Settings(home=workspace, sim=sim, backoff_base_s=0.01, **over)
+    cache = ResponseCache(settings.llm_cache_path)
+    gateway, embedder, store = Gateway(settings, "tictactoe", cache), Embedder(cache=cache), Store(workspace)
+    for kind in KINDS:
+        pieces = knowledge(kind)
+        if store.last_round(kind) is None:
+            store.put_round(kind, 0, pieces, embedder.embed([piece_text(p) for p in pieces]))
+            if scoped:
+                scopes = gateway.run(scope_kind(pieces, kind, gateway, D, settings))
+                store.put_scopes(scopes, embedder.embed([scope_text(s) for s in scopes]))
+    retriever = Retriever(store, embedder, settings.rehearse.retrieval, settings.rehearse.n_ret)
+    return Rehearsal(D, gateway, retriever, settings)
+
+
+# ---------------------------------------------------------------- retrieval
+
+def test_scope_retrieval_returns_the_kind_asked_ranked_by_similarity(workspace: Path) -> None:
+    r = make(workspace, rehearse=RehearseSettings(n_ret=4))
+    store, embedder = r.retriever.store, r.retriever.embedder
+    assert {s.knowledge_id for s in store.scopes("policy")} == {p.id for p in knowledge("policy")}
+    block = next(s for s in store.scopes("policy") if s.knowledge_id == "policy-block_win")
+    hits = store.scope_search(embedder.embed([scope_text(block)])[0], "policy", 4)
+    assert len(hits) == 4 and all(s.kind == "policy" for s, _ in hits)
+    sims = [sim for _, sim in hits]
+    assert sims == sorted(sims, reverse=True)
+    assert hits[0][0].id == block.id and sims[0] == pytest.approx(1.0, abs=1e-4)
+    state = {"board": [2, 2, 0, 1, 0, 0, 1, 0, 0], "player_turn": 1}
+    text = D.state_text(state)
+    for kind in KINDS:
+        pieces = r.retriever.retrieve(text, kind)
+        expected = [s.knowledge_id for s, _ in store.scope_search(embedder.embed([text])[0], kind, 4)]
+        assert [p.id for p in pieces] == list(dict.fromkeys(expected))
+        assert pieces and all(p.kind == kind for p in pieces) and len(pieces) <= 4
+
+
+def test_plain_vector_retrieval_ranks_pieces_by_their_own_text(workspace: Path) -> None:
+    r = make(workspace, scoped=False, rehearse=RehearseSettings(retrieval="vector", n_ret=3))
+    target = knowledge("dynamics")[2]
+    pieces = r.retriever.retrieve(piece_text(target), "dynamics")
+    assert [p.id for p in pieces][0] == target.id and len(pieces) == 3
+    assert all(p.kind == "dynamics" for p in pieces)
+    assert r.retriever.store.scopes() == []  # no scope was needed
+    with pytest.raises(ValueError, match="unknown retrieval mode"):
+        Retriever(r.retriever.store, r.retriever.embedder, mode="bm25")
+
+
+# ---------------------------------------------------------------- invalid actions
+
+class AlwaysIllegal(TicTacToeResponder):
+    def _policy(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
+        board, _ = game.parse_state(request.json("state_json"))
+        taken = [i for i, v in enumerate(board) if v] or [9]
+        return {"thought": "I insist.", "action": taken[0]}
+
+
+def rehearse_usage(r: Rehearsal, role: str) -> dict[str, int]:
+    return next(u for u in r.gateway.usage() if u["stage"] == "rehearse" and u["role"] == role)
+
+
+def test_illegal_action_is_reasked_and_then_flagged(workspace: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(SimEngine, "responder", lambda self, domain: AlwaysIllegal())
+    r = make(workspace, max_reasks=2)
+    out = r.gateway.run(rollout(r, "t-illegal", D.initial_states(1, 0)[0]))
+    assert len(out) == 1  # nothing sound follows an illegal move: the trajectory ends there
+    t = out[0]
+    assert t.action == 9 and not t.action_valid and not t.state_valid
+    policy = rehearse_usage(r, "policy")
+    assert policy["reasks"] == 2 and policy["never_valid"] == 1 and policy["calls"] == 3
+
+
+def test_sim_illegal_moves_are_corrected_by_a_reask(workspace: Path) -> None:
+    sim = EXACT.model_copy(update={"illegal_action_rate": 1.0})
+    r = make(workspace, sim=sim, max_reasks=1)
+    out = r.gateway.run(rollout(r, "t-fixed", D.initial_states(1, 0)[0]))
+    assert out and all(t.action_valid and t.state_valid for t in out)
+    policy = rehearse_usage(r, "policy")
+    assert policy["reasks"] == len(out) and policy["valid_after_reask"] == len(out)
+    flagged = make(workspace.parent / "ws0", sim=sim, max_reasks=0)
+    t = flagged.gateway.run(rollout(flagged, "t-flagged", D.initial_states(1, 0)[0]))
+    assert len(t) == 1 and not t[0].action_valid
+
+
+# ---------------------------------------------------------------- rollouts against the true game
+
+class Replay(Opponent):
+    """Plays, in the real environment, the reply the dynamics LLM imagined."""
+
+    name = "replay"
+
+    def __init__(self) -> None:
+        self.cell: int | None = None
+
+    def act(self, state: dict[str, Any], rng: np.random.Generator) -> int:
+        assert self.cell is not None, "the environment asked for a reply the imagination did not have"
+        return self.cell
+
+
+def check_against_game(trajectory: list[Transition]) -> None:
+    """Each imagined step is exactly what the gymnasium env does with the same move and the same reply."""
+    replay = Replay()
+    env = TicTacToeEnv(opponent=replay, illegal="raise")
+    env.reset(seed=0)
+    board, turn = game.parse_state(trajectory[0].state)
+    env.board = board
+    for i, t in enumerate(trajectory):
+        assert t.action_valid and t.state_valid and t.reward_valid
+        board, turn = game.parse_state(t.state)
+        assert turn == game.X and tuple(env.board) == board and t.action in game.empty_cells(board)
+        nxt, _ = game.parse_state(t.next_state)
+        replies = [c for c in range(9) if board[c] == game.EMPTY and nxt[c] == game.O]
+        replay.cell = replies[0] if replies else None
+        obs, env_reward, done, _, info = env.step(t.action)
+        assert tuple(int(v) for v in obs[:9]) == nxt and done == t.terminal
+        assert t.reward == dense_reward(board, turn, t.action)[0]
+        assert np.array_equal(t.state_vec, D.state_vector(t.state))
+        assert np.array_equal(t.next_state_vec, D.state_vector(t.next_state))
+        if t.reward == 2:
+            assert done and env_reward == 1.0 and info["outcome"] == "win"
+        if done:
+            assert i == len(trajectory) - 1
+        else:
+            assert trajectory[i + 1].state == t.next_state and t.next_state["player_turn"] == game.X
+
+
+def test_exact_rollouts_reproduce_the_games_transitions_and_rewards(workspace: Path) -> None:
+    r = make(workspace)
+    ids = trajectory_ids("tictactoe", 0, 6)
+    out = r.gateway.run(rollout_batch(r, ids, D.initial_states(6, 0)))
+    by_traj: dict[str, list[Transition]] = {}
+    for t in out:
+        by_traj.setdefault(t.trajectory_id, []).append(t)
+    assert sorted(by_traj) == sorted(ids)
+    for traj in by_traj.values():
+        assert [t.step for t in traj] == list(range(len(traj)))
+        assert traj[-1].terminal  # a game of 9 cells ends within the horizon of 10
+        check_against_game(traj)
+    assert sum(u["reasks"] for u in r.gateway.usage() if u["stage"] == "rehearse") == 0
+    # the policy follows the retrieved rules: the opening move is the centre
+    assert {traj[0].action for traj in by_traj.values()} == {4}
+
+
+@pytest.mark.parametrize(("board", "best", "reward"), [
+    ([1, 1, 0, 2, 2, 0, 0, 0, 0], 2, 2),   # X completes the top row
+    ([1, 0, 0, 2, 2, 0, 1, 0, 0], 5, 1),   # X blocks O's middle row
+])
+def test_rollout_of_a_known_state(workspace: Path, board: list[int], best: int, reward: int) -> None:
+    r = make(workspace)
+    out = r.gateway.run(rollout(r, "t-known", {"board": board, "player_turn": 1}))
+    assert out[0].action == best and out[0].reward == reward
+    assert out[0].knowledge_ids and set(out[0].knowledge_ids) <= {p.id for k in KINDS for p in knowledge(k)}
+    check_against_game(out)
+    again = r.gateway.run(rollout(r, "t-known", {"board": board, "player_turn": 1}))
+    assert again == out  # same request, same answer (from the cache)
+
+
+def test_instantiation_is_reused_for_the_configured_number_of_steps(workspace: Path) -> None:
+    r = make(workspace, rehearse=RehearseSettings(instantiate_reuse=2))
+    out = r.gateway.run(rollout(r, "t-reuse", D.initial_states(1, 0)[0]))
+    calls = rehearse_usage(r, "instantiate")["calls"]
+    assert calls == len(KINDS) * ((len(out) + 1) // 2)
+    assert rehearse_usage(r, "policy")["calls"] == len(out)
