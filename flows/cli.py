@@ -287,4 +287,7 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    # `python -m flows.cli`: the commands registered themselves on the imported module's app, not __main__'s
+    from flows.cli import main as registered_main
+
+    registered_main()

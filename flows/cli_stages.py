@@ -28,7 +28,7 @@ def _guarded(fn, *args: Any, **kwargs: Any) -> Any:
     try:
         return fn(*args, **kwargs)
     except (BookError, WorkspaceError, LLMError, DatasetError, KeyError, ValueError, RuntimeError) as err:
-        fail(str(err).strip("'\""))
+        fail(str(err.args[0]) if isinstance(err, KeyError) and err.args else str(err))  # str(KeyError) adds quotes
 
 
 def _settings(domain: str, preset: str, model: str | None, workspace: str | None, book: str | None = None,

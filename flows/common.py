@@ -20,8 +20,8 @@ from prefect.task_runners import ThreadPoolTaskRunner
 
 from uri_core.domain import Domain, load_domain
 from uri_core.embed import Embedder
-from uri_core.llm.gateway import Gateway
 from uri_core.llm.cache import ResponseCache
+from uri_core.llm.gateway import Gateway
 from uri_core.settings import Settings, load_settings
 from uri_core.store import Store
 

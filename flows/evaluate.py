@@ -16,7 +16,7 @@ from typing import Any
 from prefect import flow, get_run_logger, task
 from prefect.artifacts import create_markdown_artifact
 
-from flows.common import settings_for, Runtime, markdown_table, runtime
+from flows.common import Runtime, markdown_table, runtime, settings_for
 from flows.reports import plot_evaluation, write_json
 from uri_core.domain import Opponent
 from uri_core.evaluate import evaluate, exact_match, load_player
@@ -37,7 +37,7 @@ def opponent_player(rt: Runtime, name: str) -> Opponent:
 
 def behaviour_player(rt: Runtime, settings: Settings) -> BehaviourPlayer:
     retriever = Retriever(rt.store, rt.embedder, settings.rehearse.retrieval, settings.rehearse.n_ret)
-    return BehaviourPlayer(Rehearsal(rt.domain, rt.gateway, retriever, settings))
+    return BehaviourPlayer(Rehearsal(rt.domain, rt.gateway, retriever, settings, stage="evaluate"))
 
 
 @task(task_run_name="evaluate {label} vs {opponent}", retries=1)

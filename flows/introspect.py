@@ -9,12 +9,13 @@ from typing import Any
 
 import numpy as np
 import pyarrow as pa
+import pyarrow.compute as pc
 from prefect import flow, get_run_logger, task
 from prefect.artifacts import create_markdown_artifact
 
-from flows.common import settings_for, cached, markdown_table, runtime
-from flows.reports import plot_tsne, real_states, write_json
+from flows.common import cached, markdown_table, runtime, settings_for
 from flows.rehearse import dataset_dir
+from flows.reports import plot_tsne, real_states, write_json
 from uri_core.rehearse.dataset import arrays, read_dataset, write_table
 from uri_core.settings import Settings
 
@@ -33,7 +34,7 @@ def uncertainty_task(domain: str, settings: Settings, fingerprint: str, n: int) 
     from uri_core.introspect.ensemble import fit_ensemble, uncertainties
 
     rt = runtime(domain, settings)
-    a = arrays(read_dataset(dataset_dir(settings)))
+    a = arrays(trainable(read_dataset(dataset_dir(settings)), rt.domain.n_actions))
     ens = fit_ensemble(a["obs"], a["actions"], a["next_obs"], a["rewards"], rt.domain.n_actions, settings.introspect,
                        settings.seed)
     return uncertainties(ens, a["obs"], a["actions"])
@@ -56,6 +57,13 @@ def ciql_task(domain: str, settings: Settings, fingerprint: str, steps: int) -> 
     return [str(p) for p in paths]
 
 
+def trainable(table: pa.Table, n_actions: int) -> pa.Table:
+    """The transitions whose action lies in the action space (an illegal move kept for the record may not);
+    such a move always ends its trajectory, so dropping it leaves the trajectory cut, not broken."""
+    actions = table.column("action")
+    return table.filter(pc.and_(pc.greater_equal(actions, 0), pc.less(actions, n_actions)))
+
+
 def models_dir(settings: Settings) -> Path:
     """One folder per variant of the backup, so that an ablation never overwrites another's checkpoints."""
     c = settings.introspect
@@ -66,13 +74,19 @@ def run_introspect(domain: str, settings: Settings) -> dict[str, Any]:
     log = get_run_logger()
     started = time.perf_counter()
     folder = dataset_dir(settings)
-    table = read_dataset(folder)
+    rt = runtime(domain, settings)
+    full = read_dataset(folder)
+    table = trainable(full, rt.domain.n_actions)
+    if table.num_rows < full.num_rows:
+        log.warning("%d transitions name an action outside the action space; they are not trained on",
+                    full.num_rows - table.num_rows)
+    if table.num_rows == 0:
+        raise RuntimeError(f"no trainable transitions in {folder}: every imagined action was out of range")
     fingerprint = dataset_fingerprint(folder)
     r_t, r_r = cached(uncertainty_task, settings)(domain, settings, fingerprint, table.num_rows)
     scored = table.append_column("r_t", pa.array(r_t, pa.float32())).append_column("r_r", pa.array(r_r, pa.float32()))
     write_table(settings.workspace / "datasets" / "imaginary_scored.parquet", scored)
     log.info("uncertainty: R_T mean %.3f max %.3f, R_R mean %.3f max %.3f", r_t.mean(), r_t.max(), r_r.mean(), r_r.max())
-    rt = runtime(domain, settings)
     if rt.domain.reference_player:
         states = real_states(rt.domain, rt.domain.reference_player, 1500, settings.seed)
         plot_tsne(arrays(table)["obs"], r_t + r_r, [rt.domain.state_vector(s) for s in states],

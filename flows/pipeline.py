@@ -14,6 +14,7 @@ from flows.introspect import run_introspect
 from flows.rehearse import run_rehearse
 from flows.reports import totals, usage_delta, write_json
 from flows.understand import run_understand
+from uri_core.estimate import estimate, side_by_side
 from uri_core.settings import ROLES, Settings
 
 
@@ -26,7 +27,7 @@ def _stage(name: str, rt, fn, *args) -> tuple[Any, dict[str, Any]]:
                "failures": int(t["failures"]), "valid_first": int(t["valid_first"]),
                "valid_after_reask": int(t["valid_after_reask"]), "never_valid": int(t["never_valid"]),
                "tokens": int(t["prompt_tokens"] + t["completion_tokens"]), "cost": round(t["cost"], 6),
-               "seconds": round(time.perf_counter() - started, 2)}
+               "seconds": round(time.perf_counter() - started, 2), "usage": usage}
     return result, figures
 
 
@@ -45,10 +46,12 @@ def run_pipeline(domain: str, settings: Settings, book: str | None = None) -> di
     stages["rehearse"].update({k: rehearsed[k] for k in ("transitions", "trajectories", "valid_fraction",
                                                          "calls_per_transition")})
     stages["introspect"].update({k: introspected[k] for k in ("r_t_mean", "r_r_mean", "steps")})
+    run_usage = [row for s in stages.values() for row in s.pop("usage")]
     summary = {
         "domain": domain, "preset": settings.preset, "workspace": str(settings.workspace),
         "models": {role: settings.role(role, domain).model for role in ROLES},
         "evaluation": evaluation, "stages": stages,
+        "estimate_vs_actual": side_by_side(estimate(settings, rt.domain), run_usage),
         "reports": str(settings.workspace / "reports"),
     }
     write_json(settings.workspace / "reports" / "summary.json", summary)

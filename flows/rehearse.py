@@ -8,7 +8,7 @@ from typing import Any
 from prefect import flow, get_run_logger, task
 from prefect.artifacts import create_markdown_artifact, create_progress_artifact, update_progress_artifact
 
-from flows.common import settings_for, cached, markdown_table, runtime, usage_rows
+from flows.common import cached, markdown_table, runtime, settings_for, usage_rows
 from flows.reports import usage_delta, write_json
 from uri_core.rehearse.dataset import read_dataset, write_batch
 from uri_core.rehearse.retrieve import Retriever
@@ -57,7 +57,7 @@ def run_rehearse(domain: str, settings: Settings) -> dict[str, Any]:
     scope = cached(scope_task, settings)
     scope_futures = {k: scope.submit(domain, settings, k, knowledge[k], len(knowledge[k])) for k in KINDS
                      if knowledge[k]}
-    for kind, fut in scope_futures.items():
+    for fut in scope_futures.values():
         scopes = fut.result()
         rt.store.put_scopes(scopes, rt.embedder.embed([scope_text(s) for s in scopes]))
     log.info("scopes: %s", {k: len(knowledge[k]) for k in KINDS})

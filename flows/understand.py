@@ -9,7 +9,7 @@ from typing import Any
 from prefect import flow, get_run_logger, task
 from prefect.artifacts import create_markdown_artifact
 
-from flows.common import settings_for, Runtime, cached, markdown_table, runtime, usage_rows
+from flows.common import Runtime, cached, markdown_table, runtime, settings_for, usage_rows
 from flows.reports import plot_aggregation, usage_delta, write_json
 from uri_core.schemas import KINDS, Knowledge, Segment
 from uri_core.settings import Settings

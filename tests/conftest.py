@@ -97,6 +97,7 @@ def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     env = {k: v for k, v in os.environ.items() if not k.startswith(("URI_", "PREFECT_"))}
     env |= {"PREFECT_HOME": str(root / "prefect-home"), "PREFECT_LOCAL_STORAGE_PATH": str(root / "prefect-storage")}
     workspace = root / "ws"
-    done = subprocess.run([sys.executable, "-m", "flows.cli", "run", "tictactoe", "--preset", "tiny", "--workspace",
+    uri = Path(sys.executable).with_name("uri")  # the console script (`python -m flows.cli` lacks the stage commands)
+    done = subprocess.run([str(uri), "run", "tictactoe", "--preset", "tiny", "--workspace",
                            str(workspace), "--json"], cwd=root, env=env, capture_output=True, text=True, timeout=900)
     return {"workspace": workspace, "returncode": done.returncode, "stdout": done.stdout, "stderr": done.stderr}

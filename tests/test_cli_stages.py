@@ -61,4 +61,4 @@ def test_knowledge_lists_and_traces_pieces(tiny_run: dict[str, Any], clean_env: 
     assert {s["id"] for s in found["segments"]} == {i for p in found["pieces"] for i in p["segment_ids"]}
     assert all(s["source"].startswith("tictactoe.md:") for s in found["segments"])
     missing = invoke("knowledge", "tictactoe", "--preset", "tiny", "--workspace", ws, "--trace", "nope")
-    assert missing.exit_code == 1 and "no knowledge piece with id nope" in missing.output
+    assert missing.exit_code == 1 and "no knowledge piece with id 'nope'\n" in missing.output

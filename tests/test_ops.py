@@ -268,3 +268,19 @@ def test_quota_is_only_the_in_process_bound_without_a_server(make_gateway) -> No
     gw = make_gateway(prefect_concurrency_limit="uri-llm", requests_per_second=50.0)
     answer = gw.complete(stage="s", role="policy", messages=prompt(), response_model=EchoAnswer)
     assert answer.valid
+
+
+def test_task_retries_skip_bad_credentials_but_not_transient_trouble() -> None:
+    from prefect.states import Failed
+
+    from flows.common import worth_retrying
+    from uri_core.llm.errors import MissingCredentialsError, ProviderError
+    from uri_core.llm.gateway import AuthenticationFailed
+
+    def retried(err: Exception) -> bool:
+        return worth_retrying(None, None, Failed(data=err))
+
+    assert not retried(AuthenticationFailed("authentication failed for openai/x"))
+    assert not retried(MissingCredentialsError("needs OPENAI_API_KEY"))
+    assert retried(ProviderError("APIConnectionError from openai/x after 6 tries"))
+    assert retried(OSError("disk hiccup"))

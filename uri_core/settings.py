@@ -11,7 +11,12 @@ from pathlib import Path
 from typing import Any, Literal
 
 from pydantic import BaseModel, Field, model_validator
-from pydantic_settings import BaseSettings, PydanticBaseSettingsSource, SettingsConfigDict, TomlConfigSettingsSource
+from pydantic_settings import (
+    BaseSettings,
+    PydanticBaseSettingsSource,
+    SettingsConfigDict,
+    TomlConfigSettingsSource,
+)
 
 ROLES = ("extract", "aggregate", "scope", "instantiate", "policy", "dynamics", "reward", "agent")
 
@@ -80,7 +85,6 @@ class RehearseSettings(BaseModel):
     horizon: int = 10
     trajectories: int = 1500
     batch_size: int = 100
-    max_reasks: int = 2
 
 
 class IntrospectSettings(BaseModel):
@@ -108,8 +112,11 @@ class EvaluateSettings(BaseModel):
 
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
+    # The demo trains shorter, faster (lr) and less conservatively (alpha 5: at the paper's 60 the policy
+    # stays closer to the behaviour it learns from; README, "Measured results", has both).
     "demo": {
-        "introspect": {"n_ens": 5, "ens_epochs": 30, "steps": 8000, "checkpoint_interval": 1000, "lr": 3e-4},
+        "introspect": {"n_ens": 5, "ens_epochs": 30, "steps": 4000, "checkpoint_interval": 500, "lr": 3e-4,
+                       "alpha": 5.0},
         "evaluate": {"games": 100},
     },
     "tiny": {

@@ -1,14 +1,14 @@
 #!/usr/bin/env bash
 # Installs Google Research Football (gfootball 2.10.2) into the project's venv.
 # Idempotent: a venv that already imports gfootball is left alone; the built wheel is kept in
-# .cache/wheels/ so a second setup on the same machine skips the 7-12 minute C++ compile.
+# $URI_WHEELS (default ~/.cache/uri/wheels) so a second setup on the same machine skips the 7-12 minute C++ compile.
 # Usage: envs/football/setup_grf.sh [PYTHON]   (run from the repository root)
 set -euo pipefail
 PY=${1:-.venv/bin/python}
 # The engine's build script calls `python3` from PATH, so the venv must be the active one.
 VENV_BIN=$(cd "$(dirname "$PY")" && pwd)
 export PATH="$VENV_BIN:$PATH" VIRTUAL_ENV="$(dirname "$VENV_BIN")"
-WHEELS=.cache/wheels
+WHEELS=${URI_WHEELS:-$HOME/.cache/uri/wheels}
 VERSION=2.10.2
 PKGS="cmake build-essential pkg-config libgl1-mesa-dev libegl-dev libsdl2-dev libsdl2-image-dev
 libsdl2-ttf-dev libsdl2-gfx-dev libboost-thread-dev libboost-system-dev libboost-filesystem-dev

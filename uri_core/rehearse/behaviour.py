@@ -10,10 +10,9 @@ import numpy as np
 
 from uri_core import prompts
 from uri_core.domain import Opponent
+from uri_core.llm.errors import InvalidAnswerError
 from uri_core.rehearse.rollout import Rehearsal, instantiate, rejecting
 from uri_core.schemas import PolicyAnswer
-
-STAGE = "evaluate"
 
 
 class BehaviourPlayer(Opponent):
@@ -30,12 +29,15 @@ class BehaviourPlayer(Opponent):
         d = self.r.domain
         code, _, _ = await instantiate(self.r, state, "policy", seed)
         legal = d.legal_actions(state)
-        answer = await self.r.gateway.acomplete(
-            stage=STAGE, role="policy", response_model=PolicyAnswer, seed=seed,
-            messages=prompts.build("policy", d.sim_info, "policy", knowledge=code, observation=d.state_text(state),
-                                   state_json=state, legal_actions=legal),
-            check=rejecting(lambda a: d.check_action(state, a.action)))
-        if answer.valid:
+        try:
+            answer = await self.r.gateway.acomplete(
+                stage=self.r.stage, role="policy", response_model=PolicyAnswer, seed=seed,
+                messages=prompts.build("policy", d.sim_info, "policy", knowledge=code,
+                                       observation=d.state_text(state), state_json=state, legal_actions=legal),
+                check=rejecting(lambda a: d.check_action(state, a.action)))
+        except InvalidAnswerError:
+            answer = None
+        if answer is not None and answer.valid:
             return int(answer.value.action)
         self.fallbacks += 1
         return int(legal[seed % len(legal)])

@@ -16,9 +16,18 @@ import numpy as np
 
 from uri_core import prompts
 from uri_core.domain import Domain, DomainError
+from uri_core.llm.errors import InvalidAnswerError
 from uri_core.llm.gateway import AnswerRejected, Gateway
 from uri_core.rehearse.retrieve import Retriever
-from uri_core.schemas import KINDS, DynamicsAnswer, InstantiateAnswer, PolicyAnswer, RewardAnswer, Transition, stable_id
+from uri_core.schemas import (
+    KINDS,
+    DynamicsAnswer,
+    InstantiateAnswer,
+    PolicyAnswer,
+    RewardAnswer,
+    Transition,
+    stable_id,
+)
 from uri_core.settings import Settings
 
 STAGE = "rehearse"
@@ -36,6 +45,7 @@ class Rehearsal:
     gateway: Gateway
     retriever: Retriever
     settings: Settings
+    stage: str = STAGE
 
     def model(self, role: str) -> str:
         return self.gateway.role_model(role).model or ""
@@ -48,9 +58,24 @@ async def instantiate(r: Rehearsal, state: dict, kind: str, seed: int | None) ->
     messages = prompts.build("instantiate", r.domain.sim_info, kind,
                              knowledge=[{"id": p.id, "title": p.title, "code": p.code} for p in pieces],
                              observation=text, state_json=state)
-    answer = await r.gateway.acomplete(stage=STAGE, role="instantiate", messages=messages,
-                                       response_model=InstantiateAnswer, seed=seed)
-    return answer.value.code, [p.id for p in pieces], answer.value.thought
+    try:
+        answer = (await r.gateway.acomplete(stage=r.stage, role="instantiate", messages=messages,
+                                            response_model=InstantiateAnswer, seed=seed)).value
+    except InvalidAnswerError:  # no usable code: the roles go on without knowledge of this kind
+        return "", [], ""
+    return answer.code, [p.id for p in pieces], answer.thought
+
+
+def _dynamics_check(d: Domain, state: dict, action: int, canonical: dict):
+    """A check of a dynamics answer that leaves the game's canonical next state in `canonical`."""
+    def check(a: DynamicsAnswer) -> None:
+        nxt = d.check_next_state(state, action, a.next_state)
+        if d.is_terminal(nxt) != a.terminal:
+            raise DomainError(f"terminal is {a.terminal}, but in the state you gave the game is "
+                              f"{'over' if d.is_terminal(nxt) else 'not over'}")
+        canonical.clear()
+        canonical.update(nxt)
+    return check
 
 
 def rejecting(check):
@@ -64,13 +89,23 @@ def rejecting(check):
 
 
 async def rollout(r: Rehearsal, trajectory_id: str, initial: dict) -> list[Transition]:
+    """One imaginary trajectory. An answer that never parses, even after re-asks, ends it before that step:
+    nothing was imagined there, and the ledger counts it as never valid."""
+    out: list[Transition] = []
+    try:
+        await _rollout(r, trajectory_id, initial, out)
+    except InvalidAnswerError:
+        pass
+    return out
+
+
+async def _rollout(r: Rehearsal, trajectory_id: str, initial: dict, out: list[Transition]) -> None:
     d, s = r.domain, r.settings
     horizon, reuse = s.rehearse.horizon, max(1, s.rehearse.instantiate_reuse)
     models = {role: r.model(role) for role in ("instantiate", "policy", "dynamics", "reward")}
     state = initial
     code: dict[str, str] = {}
     used: dict[str, list[str]] = {}
-    out: list[Transition] = []
     for step in range(horizon):
         if d.is_terminal(state):
             break
@@ -83,10 +118,10 @@ async def rollout(r: Rehearsal, trajectory_id: str, initial: dict) -> list[Trans
         legal = d.legal_actions(state)
 
         policy = await r.gateway.acomplete(
-            stage=STAGE, role="policy", response_model=PolicyAnswer, seed=call_seed(trajectory_id, step, "policy"),
+            stage=r.stage, role="policy", response_model=PolicyAnswer, seed=call_seed(trajectory_id, step, "policy"),
             messages=prompts.build("policy", d.sim_info, "policy", knowledge=code["policy"], observation=text,
                                    state_json=state, legal_actions=legal),
-            check=rejecting(lambda a: d.check_action(state, a.action)))
+            check=rejecting(lambda a, state=state: d.check_action(state, a.action)))
         action = policy.value.action
         knowledge_ids = sorted({i for ids in used.values() for i in ids})
         if not policy.valid:
@@ -100,17 +135,10 @@ async def rollout(r: Rehearsal, trajectory_id: str, initial: dict) -> list[Trans
             break
 
         canonical: dict = {}
-
-        def check_dynamics(a: DynamicsAnswer) -> None:
-            nxt = d.check_next_state(state, action, a.next_state)
-            if d.is_terminal(nxt) != a.terminal:
-                raise DomainError(f"terminal is {a.terminal}, but in the state you gave the game is "
-                                  f"{'over' if d.is_terminal(nxt) else 'not over'}")
-            canonical.clear()
-            canonical.update(nxt)
+        check_dynamics = _dynamics_check(d, state, action, canonical)
 
         dynamics = await r.gateway.acomplete(
-            stage=STAGE, role="dynamics", response_model=DynamicsAnswer,
+            stage=r.stage, role="dynamics", response_model=DynamicsAnswer,
             seed=call_seed(trajectory_id, step, "dynamics"),
             messages=prompts.build("dynamics", d.sim_info, "dynamics", knowledge=code["dynamics"], observation=text,
                                    state_json=state, action=action),
@@ -120,7 +148,7 @@ async def rollout(r: Rehearsal, trajectory_id: str, initial: dict) -> list[Trans
         terminal = bool(dynamics.value.terminal)
 
         reward = await r.gateway.acomplete(
-            stage=STAGE, role="reward", response_model=RewardAnswer, seed=call_seed(trajectory_id, step, "reward"),
+            stage=r.stage, role="reward", response_model=RewardAnswer, seed=call_seed(trajectory_id, step, "reward"),
             messages=prompts.build("reward", d.sim_info, "reward", knowledge=code["reward"], observation=text,
                                    state_json=state, action=action, next_state_json=next_state))
 
@@ -135,7 +163,6 @@ async def rollout(r: Rehearsal, trajectory_id: str, initial: dict) -> list[Trans
         if terminal or not state_valid:
             break
         state = next_state
-    return out
 
 
 def _vector_or_zeros(d: Domain, state: dict) -> np.ndarray:

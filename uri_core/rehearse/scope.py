@@ -7,6 +7,7 @@ import random
 
 from uri_core import prompts
 from uri_core.domain import Domain
+from uri_core.llm.errors import InvalidAnswerError
 from uri_core.llm.gateway import AnswerRejected, Gateway
 from uri_core.schemas import Knowledge, Scope, ScopeAnswer, stable_id
 from uri_core.settings import Settings
@@ -28,13 +29,16 @@ def _check_indices(n: int):
 async def _scope_chunk(chunk: list[Knowledge], kind: str, gateway: Gateway, domain: Domain) -> list[Scope]:
     messages = prompts.build("scope", domain.sim_info, kind,
                              pieces=[{"index": i, "title": p.title, "code": p.code} for i, p in enumerate(chunk)])
-    answer = await gateway.acomplete(stage="rehearse", role="scope", messages=messages, response_model=ScopeAnswer,
-                                     check=_check_indices(len(chunk)))
-    by_index = {item.index: item for item in answer.value.scopes}
+    try:
+        answer = (await gateway.acomplete(stage="rehearse", role="scope", messages=messages,
+                                          response_model=ScopeAnswer, check=_check_indices(len(chunk)))).value
+    except InvalidAnswerError:
+        answer = ScopeAnswer(scopes=[])
+    by_index = {item.index: item for item in answer.scopes}
     out = []
     for i, piece in enumerate(chunk):
         item = by_index.get(i)
-        if item is None:  # the answer stayed incomplete after re-asks: the piece falls back to its title
+        if item is None:  # no usable scope after re-asks: the piece falls back to its title
             out.append(Scope(id=stable_id(piece.id, piece.title), knowledge_id=piece.id, kind=kind,
                              description=piece.title, fields=[]))
         else:

@@ -14,8 +14,9 @@ import numpy as np
 
 from uri_core import prompts
 from uri_core.domain import Domain
+from uri_core.llm.errors import InvalidAnswerError
 from uri_core.llm.gateway import Gateway
-from uri_core.schemas import AggregateAnswer, Knowledge
+from uri_core.schemas import AggregateAnswer, Knowledge, Snippet
 from uri_core.settings import Settings, UnderstandSettings
 from uri_core.understand.extract import piece_id
 
@@ -47,9 +48,12 @@ def similarity_groups(vectors: np.ndarray, tau: float, n_agg: int) -> tuple[list
 async def _merge(group: list[Knowledge], kind: str, round_: int, gateway: Gateway, domain: Domain) -> list[Knowledge]:
     messages = prompts.build("aggregate", domain.sim_info, kind,
                              pieces=[{"title": p.title, "code": p.code} for p in group])
-    answer = (await gateway.acomplete(stage="understand", role="aggregate", messages=messages,
-                                      response_model=AggregateAnswer)).value
     parents = [p.id for p in group]
+    try:
+        answer = (await gateway.acomplete(stage="understand", role="aggregate", messages=messages,
+                                          response_model=AggregateAnswer)).value
+    except InvalidAnswerError:  # no usable merge: the group's pieces go on unmerged
+        answer = AggregateAnswer(snippets=[Snippet(title=p.title, code=p.code) for p in group])
     segments = list(dict.fromkeys(s for p in group for s in p.segment_ids))
     return [Knowledge(id=piece_id(kind, round_, s.title, s.code, parents), kind=kind, round=round_,
                       title=s.title.strip(), code=s.code.strip(), parent_ids=parents, segment_ids=segments)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from uri_core import prompts
 from uri_core.domain import Domain
+from uri_core.llm.errors import InvalidAnswerError
 from uri_core.llm.gateway import Gateway
 from uri_core.schemas import ExtractAnswer, Knowledge, Segment, stable_id
 from uri_core.settings import Settings
@@ -30,8 +31,11 @@ async def extract_batch(segments: list[Segment], kind: str, gateway: Gateway, do
     for segment in segments:
         context = [*context, segment][-bound:]
         messages = prompts.build("extract", domain.sim_info, kind, text="\n\n".join(s.text for s in context))
-        answer = (await gateway.acomplete(stage="understand", role="extract", messages=messages,
-                                          response_model=ExtractAnswer)).value
+        try:
+            answer = (await gateway.acomplete(stage="understand", role="extract", messages=messages,
+                                              response_model=ExtractAnswer, cut="text")).value
+        except InvalidAnswerError:  # counted as never valid in the ledger; the text is read as teaching nothing
+            answer = ExtractAnswer(status="none")
         if answer.status == "none":
             context, recent = [], {}
         elif answer.status == "knowledge":
