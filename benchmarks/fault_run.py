@@ -19,7 +19,7 @@ from test_ops import client_env, dataset_rows, fault_env, ledger, sim_server, ur
 
 def main() -> None:
     with tempfile.TemporaryDirectory(prefix="uri-faults-") as name:
-        tmp = Path(name)
+        tmp = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(name)
         rows = {}
         for rate in (0.0, 0.20):
             ws = tmp / f"ws-{rate:.2f}"
@@ -34,7 +34,11 @@ def main() -> None:
         for rate, (wall, calls, failures, reasks, _) in rows.items():
             print(f"faults {rate:4.0%}: wall {wall:6.1f} s, {calls:.0f} sends, {failures:.0f} failed sends, "
                   f"{reasks:.0f} re-asks")
-        print(f"datasets equal: {rows[0.0][4] == rows[0.20][4]} ({len(rows[0.0][4])} transitions)")
+        clean, faulty = rows[0.0][4], rows[0.20][4]
+        print(f"datasets equal: {clean == faulty} ({len(clean)} and {len(faulty)} transitions)")
+        differing = sorted({k for a, b in zip(clean, faulty, strict=False) for k in a if a[k] != b.get(k)})
+        if differing:
+            print(f"differing columns: {', '.join(differing)}")
 
 
 if __name__ == "__main__":

@@ -104,6 +104,11 @@ def evaluate_cmd(
     seed: int = typer.Option(0, "--seed"),
     eps: float | None = typer.Option(None, "--eps", help="minimax-noise's random-move rate (default 0.3)"),
     knowledge: str | None = typer.Option(None, "--knowledge", help="JSONL of knowledge records, for llm-rag"),
+    level: str | None = typer.Option(None, "--level", help="play the game's built-in AI at this level instead of "
+                                     "--opponent (football: paper-easy ... stock-hard)"),
+    override: bool = typer.Option(False, "--override", help="with --level: football's B.3 low-level control"),
+    max_steps: int | None = typer.Option(None, "--max-steps", help="with --level: end each match after N steps"),
+    workers: int = typer.Option(2, "--workers", help="with --level: matches played in parallel processes"),
     as_json: bool = typer.Option(False, "--json"),
 ) -> None:
     """Match a policy against an opponent: win, draw, loss and net win rate, exactly or over N games."""
@@ -113,6 +118,19 @@ def evaluate_cmd(
     domain = _load_domain(domain_name)
     if exact and games is not None:
         fail("give either --exact or --games, not both")
+    if level is not None:
+        if not hasattr(domain, "evaluate_level"):
+            fail(f"{domain_name} has no built-in AI levels; use --opponent")
+        if exact:
+            fail("--exact does not apply to --level matches")
+        try:
+            n = games if games is not None else load_settings().evaluate.games
+            result = domain.evaluate_level(policy, level, n, seed=seed, workers=workers, override=override,
+                                           max_steps=max_steps, **_player_deps(policy, domain, knowledge, eps))
+        except (ValueError, FileNotFoundError) as err:
+            fail(str(err))
+        emit(result.model_dump(), as_json)
+        return
     try:
         player = load_player(domain, policy, **_player_deps(policy, domain, knowledge, eps))
         rival = load_player(domain, opponent, **_player_deps(opponent, domain, knowledge, eps))

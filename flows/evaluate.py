@@ -19,7 +19,7 @@ from prefect.artifacts import create_markdown_artifact
 from flows.common import Runtime, markdown_table, runtime, settings_for
 from flows.reports import plot_evaluation, write_json
 from uri_core.domain import Opponent
-from uri_core.evaluate import evaluate, exact_match, load_player
+from uri_core.evaluate import exact_match, load_player, play_match
 from uri_core.rehearse.behaviour import BehaviourPlayer
 from uri_core.rehearse.retrieve import Retriever
 from uri_core.rehearse.rollout import Rehearsal
@@ -48,7 +48,10 @@ def match_task(domain: str, settings: Settings, label: str, policy: str, opponen
     opp = opponent_player(rt, opponent)
     result = exact_match(rt.domain, player, opp)
     if result is None:
-        result = evaluate(rt.domain, player, opp, games=settings.evaluate.games, seed=settings.seed)
+        games = settings.evaluate.games
+        if policy == "behaviour" and settings.evaluate.behaviour_games is not None:
+            games = settings.evaluate.behaviour_games
+        result = play_match(rt.domain, player, opp, games, settings.seed, **settings.evaluate.env)
     return result.model_copy(update={"policy": label})
 
 

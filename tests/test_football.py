@@ -6,7 +6,6 @@ import copy
 import json
 import random
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -205,9 +204,43 @@ def test_bad_prompts_are_rejected():
 
 
 def test_initial_states_are_stored_and_valid():
-    path = Path("envs/football/data/initial_states.parquet")
-    if not path.exists():
-        pytest.skip("initial states not collected yet")
+    from envs.football import INITIAL_STATES
+
+    assert INITIAL_STATES.exists()  # shipped: 2 rule-based matches against the hard built-in AI
     states = DOMAIN.initial_states(5, seed=1)
     assert len(states) == 5 and states == DOMAIN.initial_states(5, seed=1)
     assert all(S.canonical(s) == s for s in states)
+    pool = DOMAIN.initial_states(200, seed=0)
+    assert len({tuple(s["ball_zone"]) for s in pool}) > 20 and len({s["step"] for s in pool}) > 50
+
+
+def test_opponents_are_the_builtin_levels_and_players_the_baselines():
+    from envs.football import LEVELS, BuiltinAI
+    from uri_core.evaluate import load_player
+
+    assert list(DOMAIN.opponents()) == list(LEVELS) and len(LEVELS) == 6
+    level = load_player(DOMAIN, "paper-hard", gateway=None, knowledge=[], embedder=None)
+    assert isinstance(level, BuiltinAI) and level.name == "paper-hard"
+    with pytest.raises(RuntimeError, match="engine"):
+        level.act({}, np.random.default_rng(0))
+    with pytest.raises(ValueError, match="unknown level"):
+        BuiltinAI("paper-impossible")
+    assert {"random", "rule-based", "llm-agent", "llm-rag"} <= set(DOMAIN.players())
+    from envs.football.evaluate import load_football_player
+    assert isinstance(load_football_player("rule-based"), RuleBasedAI)
+    with pytest.raises(ValueError, match="level of the built-in AI"):
+        load_football_player("stock-easy")
+    with pytest.raises(ValueError, match="unknown player"):
+        load_football_player("nobody")
+
+
+def test_football_presets_apply_only_to_football():
+    from uri_core.settings import Settings, preset_for
+
+    assert preset_for("football", "tiny") == "football-tiny" and preset_for("tictactoe", "tiny") == "tiny"
+    assert preset_for("football", "football-tiny") == "football-tiny"
+    tiny = Settings(preset=preset_for("football", "tiny"))
+    assert tiny.evaluate.env == {"override": True, "max_steps": 100} and tiny.rehearse.trajectories == 8
+    paper = Settings(preset=preset_for("football", "paper"))
+    assert paper.rehearse.trajectories * paper.rehearse.horizon == 75_000 and paper.evaluate.games == 40
+    assert Settings(preset="tiny").evaluate.env == {}

@@ -60,3 +60,32 @@ def test_custom_difficulty_reaches_the_engine():
         env.close()
     with pytest.raises(ValueError, match="built-in AI"):
         FootballDomain().make_env("minimax")
+
+
+def test_override_hands_set_pieces_and_duels_to_the_rule_based_ai():
+    from envs.football.rules import overrides
+
+    env = FootballDomain().make_env("paper-easy", max_steps=40, override=True)
+    try:
+        _, info = env.reset(seed=5)
+        expected = 0
+        for _ in range(40):
+            expected += overrides(info["state"])
+            _, _, term, trunc, info = env.step(0)  # idle, unless the rule-based AI takes over
+            if term or trunc:
+                break
+        assert info["overridden"] == expected > 0     # the kick-off at least is a set piece
+        assert info["outcome"] in ("win", "draw", "loss") and trunc
+    finally:
+        env.close()
+
+
+def test_evaluate_football_reports_goal_difference_with_intervals():
+    from envs.football.evaluate import evaluate_football
+
+    r = evaluate_football("random", "paper-easy", games=2, workers=1, max_steps=30)
+    assert r.games == 2 and r.win + r.draw + r.loss == pytest.approx(1.0)
+    assert r.extra["steps_per_match"] == 30 and r.win_ci[0] <= r.win <= r.win_ci[1]
+    assert r.extra["goal_diff_ci_low"] <= r.extra["goal_diff"] <= r.extra["goal_diff_ci_high"]
+    with pytest.raises(ValueError, match="unknown level"):
+        evaluate_football("random", "paper-impossible", games=1)

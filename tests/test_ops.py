@@ -134,8 +134,26 @@ def lance_tables(workspace: Path) -> dict[str, list[dict]]:
     out = {}
     for name in names:
         rows = db.open_table(name).to_arrow().to_pylist()
-        out[name] = sorted(rows, key=lambda r: json.dumps(r, sort_keys=True, default=str))
+        out[name] = sorted(rows, key=lambda r: json.dumps({k: v for k, v in r.items() if k != "vector"},
+                                                          sort_keys=True, default=str))
     return out
+
+
+def same_tables(a: dict[str, list[dict]], b: dict[str, list[dict]], atol: float = 1e-5) -> bool:
+    """Equal rows; vectors equal to `atol` (one embedding batch and another may round differently)."""
+    import numpy as np
+
+    if a.keys() != b.keys():
+        return False
+    for name in a:
+        if len(a[name]) != len(b[name]):
+            return False
+        for x, y in zip(a[name], b[name], strict=True):
+            if {k: v for k, v in x.items() if k != "vector"} != {k: v for k, v in y.items() if k != "vector"}:
+                return False
+            if ("vector" in x) and not np.allclose(np.asarray(x["vector"]), np.asarray(y["vector"]), atol=atol):
+                return False
+    return True
 
 
 def duplicates(rows: list[dict], key: tuple[str, ...]) -> int:

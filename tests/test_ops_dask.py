@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 
 import pytest
-from test_ops import child_env, lance_tables, uri
+from test_ops import child_env, lance_tables, same_tables, uri
 
 pytestmark = pytest.mark.slow
 
@@ -22,4 +22,4 @@ def test_understand_on_a_local_dask_cluster(tmp_path: Path) -> None:
     threads = json.loads((tmp_path / "threads" / "reports" / "understand.json").read_text())
     dask = json.loads((tmp_path / "dask" / "reports" / "understand.json").read_text())
     assert dask["counts"] == threads["counts"] and dask["segments"] == threads["segments"]
-    assert lance_tables(tmp_path / "dask") == lance_tables(tmp_path / "threads")
+    assert same_tables(lance_tables(tmp_path / "dask"), lance_tables(tmp_path / "threads"))

@@ -108,6 +108,11 @@ class IntrospectSettings(BaseModel):
 class EvaluateSettings(BaseModel):
     games: int = 200
     best_k: int = 3
+    behaviour_games: int | None = Field(default=None, description="matches of the LLM behaviour policy per "
+                                        "opponent (default: games); each of its moves costs LLM calls")
+    env: dict[str, Any] = Field(default_factory=dict,
+                                description="keywords for the domain's make_env in evaluation matches "
+                                            "(football: max_steps, override)")
 
 
 PRESETS: dict[str, dict[str, Any]] = {
@@ -127,6 +132,31 @@ PRESETS: dict[str, dict[str, Any]] = {
         "evaluate": {"games": 10},
     },
 }
+# Per-domain presets: `<domain>-<preset>` is used in place of `<preset>` for that domain (preset_for).
+# Football's matches are long (3000 steps, ~17 s each) and every rehearsal step costs ~5 LLM calls.
+_FOOTBALL_EVAL = {"override": True}  # appendix B.3's low-level control, on as in the paper
+PRESETS |= {
+    "football-paper": {"rehearse": {"trajectories": 7500},  # x horizon 10 = the paper's 75,000 transitions
+                       "evaluate": {"games": 40, "env": _FOOTBALL_EVAL}},
+    "football-demo": {
+        "rehearse": {"trajectories": 100, "batch_size": 50},
+        "introspect": {"n_ens": 5, "ens_epochs": 30, "steps": 2000, "checkpoint_interval": 500, "lr": 3e-4,
+                       "alpha": 5.0},
+        "evaluate": {"games": 2, "best_k": 2, "behaviour_games": 1, "env": {**_FOOTBALL_EVAL, "max_steps": 300}},
+    },
+    "football-tiny": {
+        "understand": {"max_segments": 12, "max_rounds": 2},
+        "rehearse": {"trajectories": 8, "batch_size": 4, "n_ret": 5},
+        "introspect": {"n_ens": 2, "ens_epochs": 3, "steps": 200, "checkpoint_interval": 100, "hidden": 32,
+                       "ens_hidden": 32},
+        "evaluate": {"games": 1, "env": {**_FOOTBALL_EVAL, "max_steps": 100}},
+    },
+}
+
+
+def preset_for(domain: str, preset: str) -> str:
+    """`<domain>-<preset>` where PRESETS has it (football-demo for football's demo), else `preset`."""
+    return f"{domain}-{preset}" if f"{domain}-{preset}" in PRESETS else preset
 
 
 def _deep_merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:

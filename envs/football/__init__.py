@@ -10,7 +10,7 @@ import numpy as np
 
 from envs.football import state as S
 from envs.football.rules import RandomPlayer, RuleBasedAI
-from uri_core.domain import Domain, IllegalAction, SimInfo
+from uri_core.domain import Domain, IllegalAction, Opponent, SimInfo
 
 _HERE = Path(__file__).parent
 ENV_ID = "uri/GRF11v11-v0"
@@ -25,7 +25,20 @@ LEVELS: dict[str, dict[str, Any]] = {
     "stock-hard": {"scenario": "11_vs_11_hard_stochastic"},     # 0.95
 }
 
-__all__ = ["ENV_ID", "LEVELS", "FootballDomain", "RuleBasedAI", "RandomPlayer"]
+__all__ = ["ENV_ID", "LEVELS", "BuiltinAI", "FootballDomain", "RuleBasedAI", "RandomPlayer"]
+
+
+class BuiltinAI(Opponent):
+    """GRF's built-in AI at one of LEVELS. The engine plays it; as an Opponent it only names the level
+    for `make_env`, so that the shared evaluation flow plays every level."""
+
+    def __init__(self, level: str) -> None:
+        if level not in LEVELS:
+            raise ValueError(f"unknown level {level!r}; choose one of {list(LEVELS)}")
+        self.name = level
+
+    def act(self, state: dict[str, Any], rng: np.random.Generator) -> int:
+        raise RuntimeError(f"the built-in AI ({self.name}) is played by GRF's engine, not through act()")
 
 
 def _register() -> None:
@@ -61,8 +74,10 @@ class FootballDomain(Domain):
         against the hard built-in AI, stored in data/initial_states.parquet."""
         if n < 0:
             raise ValueError(f"n must be >= 0, got {n}")
-        from envs.football.collect import load_states
+        from envs.football.collect import collect_states, load_states, write_states
 
+        if not INITIAL_STATES.exists():  # shipped; remade on demand from 2 matches (about 40 s)
+            write_states(collect_states(matches=2, every=30), INITIAL_STATES)
         pool = load_states(INITIAL_STATES)
         rng = np.random.default_rng(seed)
         idx = rng.choice(len(pool), size=n, replace=n > len(pool))
@@ -86,9 +101,12 @@ class FootballDomain(Domain):
         return S.check_transition(S.canonical(state), int(action), next_state)
 
     def make_env(self, opponent: Any = "paper-medium", **kwargs: Any):
-        """The GRF env against the built-in AI at `opponent`, a name of LEVELS (or scenario=/difficulty=)."""
+        """The GRF env against the built-in AI at `opponent`, a name of LEVELS or a BuiltinAI (or
+        scenario=/difficulty=); other keywords (max_steps=, override=) go to GRFEnv."""
         from envs.football.env import GRFEnv
 
+        if isinstance(opponent, BuiltinAI):
+            opponent = opponent.name
         if isinstance(opponent, str) and opponent in LEVELS:
             kwargs = {**LEVELS[opponent], **kwargs}
         elif opponent not in (None, "builtin"):
@@ -96,6 +114,16 @@ class FootballDomain(Domain):
         return GRFEnv(**kwargs)
 
     def opponents(self) -> dict[str, Any]:
+        """The built-in AI's levels, which the evaluation flow plays the learned policy against."""
+        return {level: (lambda level=level, **_: BuiltinAI(level)) for level in LEVELS}
+
+    def evaluate_level(self, policy: str, level: str, games: int, **kwargs: Any):
+        """`games` matches of `policy` (a name of players() or a policy path) at `level`; see evaluate.py."""
+        from envs.football.evaluate import evaluate_football
+        return evaluate_football(policy, level, games, **kwargs)
+
+    def players(self) -> dict[str, Any]:
+        """The baselines that play against the built-in AI (factories, like opponents())."""
         def llm_agent(gateway: Any, **_: Any):
             from envs.football.players import LLMAgentPlayer
             return LLMAgentPlayer(gateway, self)

@@ -3,7 +3,9 @@
 GRF's own gym wrappers break under gym 0.26, so this wraps `gfootball.env.football_env.FootballEnv(config)`
 directly. The learner is the left team's active player; the right team is GRF's built-in AI at the
 scenario's difficulty, or at `difficulty` when given. Observations are the imaginary state's vector;
-`info` carries the state dict ("state") and GRF's raw observation ("raw").
+`info` carries the state dict ("state"), GRF's raw observation ("raw"), at the end the "outcome" ("win",
+"draw", "loss" by the score), and with `override=True` the number of steps the rule-based AI took over
+("overridden"): appendix B.3's low-level control, see rules.overrides.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
+from envs.football.rules import RuleBasedAI, overrides
 from envs.football.state import N_ACTIONS, STATE_DIM, from_raw, to_vector
 
 SCENARIOS = ("11_vs_11_easy_stochastic", "11_vs_11_stochastic", "11_vs_11_hard_stochastic")
@@ -45,7 +48,7 @@ class GRFEnv(gymnasium.Env):
     metadata = {"render_modes": []}
 
     def __init__(self, scenario: str = "11_vs_11_stochastic", difficulty: float | None = None,
-                 max_steps: int | None = None) -> None:
+                 max_steps: int | None = None, override: bool = False) -> None:
         if scenario not in SCENARIOS:
             raise ValueError(f"unknown scenario {scenario!r}; choose one of {list(SCENARIOS)}")
         if difficulty is not None and not 0.0 <= difficulty <= 1.0:
@@ -63,7 +66,9 @@ class GRFEnv(gymnasium.Env):
         if difficulty is not None:
             _install_custom_level()
             values.update(level=_CUSTOM_LEVEL, uri_base_level=scenario, uri_difficulty=difficulty)
-        self.scenario, self.difficulty, self.max_steps = scenario, difficulty, max_steps
+        self.scenario, self.difficulty, self.max_steps, self.override = scenario, difficulty, max_steps, override
+        self._rules = RuleBasedAI()
+        self._overridden = 0
         self._config = gf_config.Config(values)
         self._env = football_env.FootballEnv(self._config)
         self.action_space = spaces.Discrete(N_ACTIONS)
@@ -73,8 +78,8 @@ class GRFEnv(gymnasium.Env):
 
     def _observe(self, raw: list[dict[str, Any]]) -> tuple[np.ndarray, dict[str, Any]]:
         self._raw = raw[0]
-        state = from_raw(self._raw)
-        return to_vector(state), {"state": state, "raw": self._raw}
+        self._state = from_raw(self._raw)
+        return to_vector(self._state), {"state": self._state, "raw": self._raw}
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
@@ -82,17 +87,25 @@ class GRFEnv(gymnasium.Env):
         # the engine seed and the kick-off side (GRF alternates it by episode number) both follow the seed
         self._config._values["game_engine_random_seed"] = engine_seed
         self._config._values["episode_number"] = engine_seed % 2 - 1
-        self._steps = 0
+        self._steps = self._overridden = 0
         return self._observe(self._env.reset())
 
     def step(self, action: Any):
         if not self.action_space.contains(action):
             raise ValueError(f"action must be an integer in 0..{N_ACTIONS - 1}, got {action!r}")
+        if self.override and overrides(self._state):
+            action = self._rules.act_raw(self._raw, self.np_random)
+            self._overridden += 1
         raw, reward, done, gf_info = self._env.step(int(action))
         self._steps += 1
         obs, info = self._observe(raw)
         info["score_reward"] = float(gf_info.get("score_reward", reward))
         truncated = self.max_steps is not None and self._steps >= self.max_steps and not done
+        if self.override:
+            info["overridden"] = self._overridden
+        if done or truncated:
+            left, right = info["state"]["score"]
+            info["outcome"] = "win" if left > right else "loss" if left < right else "draw"
         return obs, float(np.asarray(reward).reshape(-1)[0]), bool(done), bool(truncated), info
 
     def close(self) -> None:

@@ -1,54 +1,65 @@
 """Matches against GRF's built-in AI: win/draw/loss and goal difference per match with 95% intervals,
-matches spread over processes (each process runs its own GRF engine)."""
+matches spread over processes (each process runs its own GRF engine).
+
+With `override=True` appendix B.3's low-level control is on: the env lets the rule-based AI act whenever
+`rules.overrides(state)` holds (set pieces, and a ball not ours within one zone of the active player)."""
 
 from __future__ import annotations
 
 import math
+import multiprocessing
 import time
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 import numpy as np
 
+from uri_core.domain import Opponent
 from uri_core.schemas import MatchResult
 
 BASELINES = ("random", "rule-based")
 
 
-def _player(spec: str, override: bool):
+def load_football_player(spec: str, **deps: Any) -> Opponent:
+    """A baseline of FootballDomain.players() by name (`deps`: gateway=, knowledge=, embedder= for the LLM
+    ones) or a trained policy from its path."""
     from envs.football import FootballDomain
-    from envs.football.players import Overridden
     from uri_core.evaluate import load_player
 
-    player = load_player(FootballDomain(), spec)
-    return Overridden(player) if override else player
+    domain = FootballDomain()
+    players = domain.players()
+    if spec in players:
+        return players[spec](**deps)
+    if spec in domain.opponents():
+        raise ValueError(f"{spec!r} is a level of the built-in AI, not a player; players are {list(players)} "
+                         "or a trained policy's path")
+    return load_player(domain, spec)
 
 
-def play_one(spec: str, level: str, seed: int, override: bool = False, max_steps: int | None = None) -> dict[str, Any]:
-    """One match of player `spec` (a baseline name or a saved policy path) at `level`; its score."""
+def play_one(spec: str | Opponent, level: str, seed: int, override: bool = False,
+             max_steps: int | None = None) -> dict[str, Any]:
+    """One match of player `spec` (a baseline name, a policy path or a player) at `level`; its score."""
     from envs.football import FootballDomain
-    from envs.football.players import Overridden
     from envs.football.rules import RuleBasedAI
 
-    player = _player(spec, override)
+    player = load_football_player(spec) if isinstance(spec, str) else spec
     rng = np.random.default_rng(seed)
-    env = FootballDomain().make_env(level, max_steps=max_steps)
+    env = FootballDomain().make_env(level, max_steps=max_steps, override=override)
     try:
         _, info = env.reset(seed=seed)
         done = False
         while not done:
-            if isinstance(player, RuleBasedAI):
-                action = player.act_raw(info["raw"], rng)
-            elif isinstance(player, Overridden):
-                action = player.act_raw(info["state"], info["raw"], rng)
-            else:
-                action = player.act(info["state"], rng)
+            # the rule-based AI plays from GRF's exact coordinates where it has them
+            action = player.act_raw(info["raw"], rng) if isinstance(player, RuleBasedAI) \
+                else player.act(info["state"], rng)
             _, _, term, trunc, info = env.step(action)
             done = term or trunc
     finally:
         env.close()
     left, right = info["state"]["score"]
-    return {"seed": seed, "left": left, "right": right, "steps": info["state"]["step"]}
+    steps = env._steps
+    return {"seed": seed, "left": left, "right": right, "steps": steps,
+            "overridden": info.get("overridden", 0) / max(steps, 1)}
 
 
 def _run(args: tuple) -> dict[str, Any]:
@@ -56,8 +67,9 @@ def _run(args: tuple) -> dict[str, Any]:
 
 
 def evaluate_football(policy: str, level: str, games: int, seed: int = 0, workers: int = 2,
-                      override: bool = False, max_steps: int | None = None) -> MatchResult:
-    """`games` matches of `policy` against the built-in AI at `level` (a name of envs.football.LEVELS)."""
+                      override: bool = False, max_steps: int | None = None, **deps: Any) -> MatchResult:
+    """`games` matches of `policy` against the built-in AI at `level` (a name of envs.football.LEVELS).
+    LLM players (given `deps`) play in this process, one match after another."""
     from envs.football import LEVELS
     from uri_core.evaluate import net_interval, wilson
 
@@ -65,13 +77,21 @@ def evaluate_football(policy: str, level: str, games: int, seed: int = 0, worker
         raise ValueError(f"unknown level {level!r}; choose one of {list(LEVELS)}")
     if games < 1 or workers < 1:
         raise ValueError(f"games and workers must be positive, got {games} and {workers}")
-    jobs = [(policy, level, seed * 10_007 + g, override, max_steps) for g in range(games)]
+    seeds = [seed * 10_007 + g for g in range(games)]
     start = time.perf_counter()
-    if workers == 1:
-        results = [_run(j) for j in jobs]
+    if deps or policy.startswith("llm-"):
+        player = load_football_player(policy, **deps)
+        results = [play_one(player, level, s, override, max_steps) for s in seeds]
     else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            results = list(pool.map(_run, jobs))
+        load_football_player(policy)  # a bad name or path fails here, not in a worker
+        jobs = [(policy, level, s, override, max_steps) for s in seeds]
+        if workers == 1:
+            results = [_run(j) for j in jobs]
+        else:
+            # spawn: a forked child would inherit the parent's LanceDB and torch threads mid-flight
+            with ProcessPoolExecutor(max_workers=min(workers, games),
+                                     mp_context=multiprocessing.get_context("spawn")) as pool:
+                results = list(pool.map(_run, jobs))
     wall = time.perf_counter() - start
     diffs = np.array([r["left"] - r["right"] for r in results], dtype=float)
     win, draw, loss = (int((diffs > 0).sum()), int((diffs == 0).sum()), int((diffs < 0).sum()))
@@ -85,4 +105,6 @@ def evaluate_football(policy: str, level: str, games: int, seed: int = 0, worker
                               "goal_diff_ci_high": float(diffs.mean() + half),
                               "goals_for": float(np.mean([r["left"] for r in results])),
                               "goals_against": float(np.mean([r["right"] for r in results])),
+                              "steps_per_match": float(np.mean([r["steps"] for r in results])),
+                              "overridden_fraction": float(np.mean([r["overridden"] for r in results])),
                               "wall_s": wall})

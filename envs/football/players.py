@@ -1,5 +1,5 @@
-"""Football players beyond the rule-based AI: the LLM as the agent (appendix D.1) and LLM-RAG (D.2), and
-appendix B.3's low-level override of any player by the rule-based AI."""
+"""Football players beyond the rule-based AI: the LLM as the agent (appendix D.1) and LLM-RAG (D.2).
+Appendix B.3's low-level override of any player by the rule-based AI is GRFEnv's `override=True`."""
 
 from __future__ import annotations
 
@@ -8,7 +8,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from envs.football.rules import RuleBasedAI, overrides
 from envs.football.state import N_ACTIONS
 from uri_core.domain import Domain, Opponent
 
@@ -16,27 +15,6 @@ if TYPE_CHECKING:
     from uri_core.embed import Embedder
     from uri_core.llm.gateway import Gateway
     from uri_core.schemas import Knowledge
-
-
-class Overridden(Opponent):
-    """`inner` decides, except where `rules.overrides(state)` says the rule-based AI takes over (B.3)."""
-
-    def __init__(self, inner: Opponent) -> None:
-        self.inner, self.rules = inner, RuleBasedAI()
-        self.name = f"{inner.name}+override"
-        self.overridden = 0
-
-    def act(self, state: dict[str, Any], rng: np.random.Generator) -> int:
-        if overrides(state):
-            self.overridden += 1
-            return self.rules.act(state, rng)
-        return self.inner.act(state, rng)
-
-    def act_raw(self, state: dict[str, Any], raw: dict[str, Any], rng: np.random.Generator) -> int:
-        if overrides(state):
-            self.overridden += 1
-            return self.rules.act_raw(raw, rng)
-        return self.inner.act(state, rng)
 
 
 class LLMAgentPlayer(Opponent):

@@ -95,7 +95,8 @@ def from_raw(obs: dict[str, Any]) -> dict[str, Any]:
     ownership = 0 if owned_team < 0 else owned_team + 1
     owner = -1 if ownership == 0 else int(obs["ball_owned_player"]) + (11 if ownership == 2 else 0)
     active = int(obs["active"])
-    step = MATCH_STEPS - int(obs["steps_left"])
+    # GRF reports steps_left = 3001 right after a reset (its engine step is -1 until the first action)
+    step = max(0, MATCH_STEPS - int(obs["steps_left"]))
     sticky = [name for name, on in zip(STICKY_NAMES, obs["sticky_actions"], strict=True) if on]
     ball = obs["ball"]
     ball_dir = obs["ball_direction"]

@@ -130,7 +130,7 @@ class TicTacToeResponder:
             return {"thought": "Trying a move of my own.", "action": rng.choice(legal)}
         rule, moves = rules.first_applicable(names, board, turn)
         moves = [m for m in moves if m in legal] or list(legal)
-        fix = " Correcting the rejected move." if request.feedback else ""
+        fix = " Correcting the rejected move." if request.attempt else ""
         thought = (f"The rule {rule} applies: {moves}." if rule else "No rule in the knowledge applies; any legal cell.")
         return {"thought": thought + fix, "action": rng.choice(moves)}
 
