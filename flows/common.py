@@ -22,7 +22,7 @@ from uri_core.domain import Domain, load_domain
 from uri_core.embed import Embedder
 from uri_core.llm.cache import ResponseCache
 from uri_core.llm.gateway import Gateway
-from uri_core.settings import Settings, load_settings
+from uri_core.settings import Settings, load_settings, preset_for
 from uri_core.store import Store
 
 TASK_RETRIES = 2
@@ -30,12 +30,13 @@ TASK_RETRIES = 2
 
 def settings_for(domain: str, preset: str = "demo", model: str | None = None, workspace: str | None = None,
                  overrides: dict[str, Any] | None = None) -> Settings:
-    """The settings of one run; the workspace defaults to runs/<domain>-<preset>."""
+    """The settings of one run: the domain's own variant of the preset where there is one (football-demo for
+    football's demo); the workspace defaults to runs/<domain>-<preset>."""
     overrides = dict(overrides or {})
     if workspace is None and "home" not in overrides and "name" not in overrides \
             and not os.environ.get("URI_HOME") and not os.environ.get("URI_NAME"):
         overrides["name"] = f"{domain}-{preset}"
-    return load_settings(preset=preset, model=model, home=workspace, **overrides)
+    return load_settings(preset=preset_for(domain, preset), model=model, home=workspace, **overrides)
 
 
 def task_runner(settings: Settings) -> Any:

@@ -15,7 +15,7 @@ from flows.rehearse import run_rehearse
 from flows.reports import totals, usage_delta, write_json
 from flows.understand import run_understand
 from uri_core.estimate import estimate, side_by_side
-from uri_core.settings import ROLES, Settings, preset_for
+from uri_core.settings import ROLES, Settings
 
 
 def _stage(name: str, rt, fn, *args) -> tuple[Any, dict[str, Any]]:
@@ -68,14 +68,13 @@ def run_pipeline(domain: str, settings: Settings, book: str | None = None) -> di
 @flow(name="pipeline", flow_run_name="{domain} pipeline ({preset})", log_prints=True)
 def pipeline_flow(domain: str, preset: str = "demo", model: str | None = None, workspace: str | None = None,
                   book: str | None = None, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
-    settings = settings_for(domain, preset_for(domain, preset), model, workspace, overrides)
+    settings = settings_for(domain, preset, model, workspace, overrides)
     return run_pipeline(domain, settings, book)
 
 
 def run(domain: str, preset: str = "demo", model: str | None = None, workspace: str | None = None,
         book: str | None = None, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
     """Run the pipeline flow with the task runner its settings name."""
-    preset = preset_for(domain, preset)  # football-demo for football's demo, ...
     settings = settings_for(domain, preset, model, workspace, overrides)
     return pipeline_flow.with_options(task_runner=task_runner(settings))(domain, preset, model, workspace, book,
                                                                         overrides)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import random
+import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -13,6 +14,22 @@ from pydantic import BaseModel
 from uri_core.llm.gateway import Gateway
 from uri_core.llm.sim import SimEngine, SimRequest
 from uri_core.settings import Settings, SimSettings
+
+
+def _keep_absl_off_pytest_capture() -> None:
+    """gfootball imports absl, whose log handler keeps the sys.stderr of import time: under pytest, pytest's
+    capture file. Prefect's logging setup (dictConfig) closes every existing handler, and absl's close()
+    closes that file unless it is a standard stream, which breaks pytest's capture for the rest of the run.
+    Pointing the handler at the real stderr (never closed) avoids it; outside tests the stream is the
+    real stderr already."""
+    try:
+        import absl.logging
+    except ImportError:
+        return
+    absl.logging.get_absl_handler().python_handler.stream = sys.__stderr__
+
+
+_keep_absl_off_pytest_capture()
 
 
 class EchoAnswer(BaseModel):

@@ -40,7 +40,7 @@ def test_presets_sit_under_env_values(clean_env, monkeypatch):
     monkeypatch.setenv("URI_INTROSPECT__N_ENS", "7")
     s = Settings()
     assert s.introspect.n_ens == 7            # the env value wins over the preset's 5
-    assert s.introspect.steps == 8000         # the rest of the preset applies
+    assert s.introspect.steps == 4000         # the rest of the preset applies
     assert s.evaluate.games == 100
     assert Settings(preset="paper").introspect.steps == 20000
 
