@@ -10,6 +10,7 @@ workspace's LLM cache: what a variant asks the same way is not asked twice.
 
 from __future__ import annotations
 
+import re
 from typing import Any
 
 from flows.common import settings_for, task_runner
@@ -26,7 +27,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
 
 
 def _slug(name: str) -> str:
-    return "".join(c if c.isalnum() else "-" for c in name.lower()).strip("-").replace("--", "-")
+    return re.sub(r"[^a-z0-9]+", "-", name.lower()).strip("-")
 
 
 def run_ablations(domain: str, preset: str = "demo", model: str | None = None, workspace: str | None = None,
