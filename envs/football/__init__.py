@@ -125,11 +125,11 @@ class FootballDomain(Domain):
     def players(self) -> dict[str, Any]:
         """The baselines that play against the built-in AI (factories, like opponents())."""
         def llm_agent(gateway: Any, **_: Any):
-            from envs.football.players import LLMAgentPlayer
+            from uri_core.players import LLMAgentPlayer
             return LLMAgentPlayer(gateway, self)
 
         def llm_rag(gateway: Any, knowledge: Any, embedder: Any, **_: Any):
-            from envs.football.players import LLMAgentPlayer
+            from uri_core.players import LLMAgentPlayer
             return LLMAgentPlayer(gateway, self, knowledge=knowledge, embedder=embedder)
 
         return {"random": lambda **_: RandomPlayer(), "rule-based": lambda **_: RuleBasedAI(),

@@ -10,16 +10,16 @@ import numpy as np
 
 from envs.tictactoe import game
 from envs.tictactoe.env import ENV_ID, TicTacToeEnv, register
-from envs.tictactoe.players import LLMAgentPlayer, MinimaxNoisePlayer, MinimaxPlayer, RandomPlayer
+from envs.tictactoe.players import MinimaxNoisePlayer, MinimaxPlayer, RandomPlayer
 from uri_core.domain import Domain, IllegalAction, InvalidState, Opponent, SimInfo
+from uri_core.players import LLMAgentPlayer
 
 register()
 
 _HERE = Path(__file__).parent
 _ENV_KWARGS = ("illegal", "illegal_reward", "render_mode")
 
-__all__ = ["ENV_ID", "TicTacToeDomain", "TicTacToeEnv", "RandomPlayer", "MinimaxPlayer", "MinimaxNoisePlayer",
-           "LLMAgentPlayer"]
+__all__ = ["ENV_ID", "TicTacToeDomain", "TicTacToeEnv", "RandomPlayer", "MinimaxPlayer", "MinimaxNoisePlayer"]
 
 
 class TicTacToeDomain(Domain):

@@ -1,15 +1,22 @@
-"""Football players beyond the rule-based AI: the LLM as the agent (appendix D.1) and LLM-RAG (D.2).
-Appendix B.3's low-level override of any player by the rule-based AI is GRFEnv's `override=True`."""
+"""Appendix D: the LLM as the agent itself (D.1) and LLM-RAG (D.2), for any game.
+
+The LLM picks the move (role `agent`); with knowledge and an embedder it is LLM-RAG: the `top_k`
+pieces most similar (cosine) to the state's text go into the prompt. A move that stays illegal after
+the re-asks, or an answer that never parses, is replaced by a uniform legal move and counted in
+`fallbacks`.
+"""
 
 from __future__ import annotations
 
-import json
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from envs.football.state import N_ACTIONS
+from uri_core import prompts
 from uri_core.domain import Domain, Opponent
+from uri_core.llm.errors import InvalidAnswerError
+from uri_core.llm.gateway import AnswerRejected
+from uri_core.schemas import AgentAnswer
 
 if TYPE_CHECKING:
     from uri_core.embed import Embedder
@@ -18,9 +25,6 @@ if TYPE_CHECKING:
 
 
 class LLMAgentPlayer(Opponent):
-    """The LLM picks the action itself (role `agent`); with knowledge and an embedder it is LLM-RAG, the
-    `top_k` pieces most similar to the state text going into the prompt."""
-
     def __init__(self, gateway: Gateway, domain: Domain, knowledge: list[Knowledge] | None = None,
                  embedder: Embedder | None = None, top_k: int = 3, stage: str = "evaluate") -> None:
         if knowledge is not None and embedder is None:
@@ -32,35 +36,34 @@ class LLMAgentPlayer(Opponent):
         self.fallbacks = 0
         self._vectors: np.ndarray | None = None
 
-    def retrieve(self, text: str) -> list[dict[str, str]]:
+    def retrieve(self, state_text: str) -> list[dict[str, str]]:
         if not self.knowledge:
             return []
         assert self.embedder is not None
         if self._vectors is None:
             self._vectors = self.embedder.embed([f"{k.title}\n{k.code}" for k in self.knowledge])
-        query = self.embedder.embed([text])[0]
+        query = self.embedder.embed([state_text])[0]
         order = np.argsort(-(self._vectors @ query), kind="stable")[: self.top_k]
         return [{"title": self.knowledge[i].title, "code": self.knowledge[i].code} for i in order]
 
     def act(self, state: dict[str, Any], rng: np.random.Generator) -> int:
-        from uri_core.llm.gateway import AnswerRejected
-        from uri_core.prompts import build
-        from uri_core.schemas import AgentAnswer
-
-        legal = list(range(N_ACTIONS))
+        legal = self.domain.legal_actions(state)
         text = self.domain.state_text(state)
         knowledge = self.retrieve(text) if self.knowledge is not None else None
-        messages = build("agent", self.domain.sim_info, observation=text, state_json=json.dumps(state),
-                         legal_actions=json.dumps(legal),
-                         knowledge=json.dumps(knowledge) if knowledge is not None else None)
+        messages = prompts.build("agent", self.domain.sim_info, observation=text, state_json=state,
+                                 legal_actions=legal, knowledge=knowledge)
 
         def check(answer: AgentAnswer) -> None:
             if answer.action not in legal:
-                raise AnswerRejected(f"action {answer.action} is not legal; legal actions are 0..{N_ACTIONS - 1}")
+                raise AnswerRejected(f"action {answer.action} is not legal; legal actions are {legal}")
 
-        answer = self.gateway.complete(stage=self.stage, role="agent", messages=messages, response_model=AgentAnswer,
-                                       seed=int(rng.integers(2**31)), check=check)
-        if answer.valid:
+        seed = int(rng.integers(2**31))
+        try:
+            answer = self.gateway.complete(stage=self.stage, role="agent", messages=messages,
+                                           response_model=AgentAnswer, seed=seed, check=check)
+        except InvalidAnswerError:
+            answer = None
+        if answer is not None and answer.valid:
             return int(answer.value.action)
         self.fallbacks += 1
-        return int(rng.integers(N_ACTIONS))
+        return int(rng.choice(legal))
