@@ -63,18 +63,21 @@ def mean_result(label: str, results: list[MatchResult]) -> MatchResult:
                        extra={"checkpoints": float(n)})
 
 
-def run_evaluate(domain: str, settings: Settings, checkpoints: list[str], include_behaviour: bool = True,
-                 ) -> list[dict[str, Any]]:
+def run_evaluate(domain: str, settings: Settings, checkpoints: list[str]) -> list[dict[str, Any]]:
     log = get_run_logger()
     rt = runtime(domain, settings)
     started = time.perf_counter()
     if not checkpoints:
         raise RuntimeError("no policy checkpoints to evaluate: run the introspect stage first")
-    opponents = list(rt.domain.opponents())
+    known = list(rt.domain.opponents())
+    opponents = settings.evaluate.opponents or known
+    unknown = [o for o in opponents if o not in known]
+    if unknown:
+        raise ValueError(f"unknown opponent(s) {', '.join(unknown)} for {domain}; built-in: {', '.join(known)}")
     futures = {(cp, opp): match_task.submit(domain, settings, Path(cp).stem, cp, opp)
                for cp in checkpoints for opp in opponents}
     behaviour = {opp: match_task.submit(domain, settings, BEHAVIOUR, "behaviour", opp) for opp in opponents} \
-        if include_behaviour else {}
+        if settings.evaluate.behaviour_games != 0 else {}
     rows: list[MatchResult] = []
     k = settings.evaluate.best_k
     for opp in opponents:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import random
 import sys
 from collections.abc import Callable
@@ -30,6 +31,24 @@ def _keep_absl_off_pytest_capture() -> None:
 
 
 _keep_absl_off_pytest_capture()
+
+
+@pytest.fixture(autouse=True)
+def _no_log_handler_left_on_a_closed_stream():
+    """A CLI test runs flows in process under typer's CliRunner, whose stderr is closed afterwards; Prefect's
+    console handlers created meanwhile keep it, and the next in-process flow's logging then fails. After
+    each test, a handler left on a closed stream is pointed back at the current stderr."""
+    yield
+    loggers = [logging.getLogger(), *(lg for lg in logging.Logger.manager.loggerDict.values()
+                                      if isinstance(lg, logging.Logger))]
+    for logger in loggers:
+        for handler in logger.handlers:
+            stream = getattr(handler, "stream", None)
+            if isinstance(handler, logging.StreamHandler) and stream is not None and getattr(stream, "closed", False):
+                handler.stream = sys.stderr  # not setStream(): it would flush the closed stream first
+                console = getattr(handler, "console", None)  # Prefect's handler prints through a rich Console
+                if console is not None:
+                    console.file = sys.stderr
 
 
 class EchoAnswer(BaseModel):

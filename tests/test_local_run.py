@@ -19,8 +19,11 @@ if importlib.util.find_spec("llama_cpp") is None or importlib.util.find_spec("ll
         raise RuntimeError("the local model is not installed: run `make setup-local`")
     pytest.skip("the local model is not installed (make setup-local)", allow_module_level=True)
 
+# Each call of the 135M model takes seconds on one thread, so the run is cut to the bone: the LLM opponents and
+# the behaviour policy (LLM calls on every move) are left out of its evaluation, which plays the exact ones.
 SMALL = {"URI_UNDERSTAND__MAX_SEGMENTS": "4", "URI_REHEARSE__TRAJECTORIES": "2", "URI_REHEARSE__BATCH_SIZE": "2",
-         "URI_EVALUATE__GAMES": "1"}
+         "URI_EVALUATE__GAMES": "1", "URI_EVALUATE__BEHAVIOUR_GAMES": "0",
+         "URI_EVALUATE__OPPONENTS": '["random", "minimax", "minimax-noise"]'}
 
 
 def test_tiny_run_on_smollm2_completes_and_counts_valid_answers(tmp_path: Path) -> None:
@@ -29,7 +32,7 @@ def test_tiny_run_on_smollm2_completes_and_counts_valid_answers(tmp_path: Path) 
     done = subprocess.run(
         [sys.executable, "-c", "from flows.cli import main; main()", "run", "tictactoe", "--preset", "tiny", "--model", "local/smollm2",
          "--workspace", str(tmp_path / "ws"), "--json"],
-        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=2400)
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=840)
     assert done.returncode == 0, done.stderr[-4000:]
     summary = json.loads(done.stdout)
     assert set(summary["models"].values()) >= {"local/smollm2"}

@@ -108,8 +108,9 @@ class IntrospectSettings(BaseModel):
 class EvaluateSettings(BaseModel):
     games: int = 200
     best_k: int = 3
-    behaviour_games: int | None = Field(default=None, description="matches of the LLM behaviour policy per "
-                                        "opponent (default: games); each of its moves costs LLM calls")
+    behaviour_games: int | None = Field(default=None, ge=0, description="matches of the LLM behaviour policy per "
+                                        "opponent (default: games; 0: not evaluated); each move costs LLM calls")
+    opponents: list[str] | None = Field(default=None, description="the built-in opponents to play (default: all)")
     env: dict[str, Any] = Field(default_factory=dict,
                                 description="keywords for the domain's make_env in evaluation matches "
                                             "(football: max_steps, override)")
