@@ -26,13 +26,14 @@ SMALL = {"URI_UNDERSTAND__MAX_SEGMENTS": "4", "URI_REHEARSE__TRAJECTORIES": "2",
          "URI_EVALUATE__OPPONENTS": '["random", "minimax", "minimax-noise"]'}
 
 
+@pytest.mark.timeout(1800)  # about 7 s a call on one thread; the suite's 900 s default is too short here
 def test_tiny_run_on_smollm2_completes_and_counts_valid_answers(tmp_path: Path) -> None:
     env = {k: v for k, v in os.environ.items() if not k.startswith("URI_")} | SMALL
     env["PREFECT_LOCAL_STORAGE_PATH"] = str(tmp_path / "prefect")
     done = subprocess.run(
         [sys.executable, "-c", "from flows.cli import main; main()", "run", "tictactoe", "--preset", "tiny", "--model", "local/smollm2",
          "--workspace", str(tmp_path / "ws"), "--json"],
-        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=840)
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=1700)
     assert done.returncode == 0, done.stderr[-4000:]
     summary = json.loads(done.stdout)
     assert set(summary["models"].values()) >= {"local/smollm2"}
