@@ -43,7 +43,8 @@ def run_pipeline(domain: str, settings: Settings, book: str | None = None) -> di
                                             introspected["checkpoints"])
     stages["understand"].update(segments=understood["segments"], knowledge=understood["final"],
                                 rounds=understood["counts"])
-    stages["rehearse"].update({k: rehearsed[k] for k in ("transitions", "trajectories", "valid_fraction",
+    stages["rehearse"].update({k: rehearsed[k] for k in ("transitions", "trajectories",
+                                                         "trajectories_with_transitions", "valid_fraction",
                                                          "calls_per_transition")})
     stages["introspect"].update({k: introspected[k] for k in ("r_t_mean", "r_r_mean", "steps")})
     run_usage = [row for s in stages.values() for row in s.pop("usage")]

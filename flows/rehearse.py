@@ -42,7 +42,7 @@ def dataset_summary(table) -> dict[str, Any]:
     n = table.num_rows
     valid = sum(a and s for a, s in zip(table.column("action_valid").to_pylist(),
                                        table.column("state_valid").to_pylist(), strict=True))
-    return {"transitions": n, "trajectories": len(set(table.column("trajectory_id").to_pylist())),
+    return {"transitions": n, "trajectories_with_transitions": len(set(table.column("trajectory_id").to_pylist())),
             "valid_fraction": round(valid / n, 4) if n else 0.0}
 
 
@@ -82,7 +82,9 @@ def run_rehearse(domain: str, settings: Settings) -> dict[str, Any]:
         stale.unlink()
 
     table = read_dataset(folder)
-    summary = dataset_summary(table)
+    # trajectories rolled out, and (in the dataset summary) those with at least one transition: a model whose
+    # first answer never parses leaves a trajectory empty
+    summary = {"trajectories": cfg.trajectories, **dataset_summary(table)}
     usage = usage_delta(before, usage_rows(rt, "rehearse"))
     per_role = {u["role"]: round(u["calls"] / max(1, summary["transitions"]), 3) for u in usage}
     summary.update({"calls_per_transition": per_role, "usage": usage,

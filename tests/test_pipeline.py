@@ -61,7 +61,7 @@ def test_workspace_holds_traced_knowledge_data_and_reports(summary: dict[str, An
     table = read_dataset(ws / "datasets" / "imaginary")
     assert table.num_rows == summary["stages"]["rehearse"]["transitions"]
     ds = to_mdp_dataset(table)
-    assert len(ds.episodes) == summary["stages"]["rehearse"]["trajectories"]
+    assert len(ds.episodes) == summary["stages"]["rehearse"]["trajectories_with_transitions"]
     for name in ("aggregation.png", "evaluation.png", "summary.md"):
         assert (ws / "reports" / name).stat().st_size > 0
 
