@@ -10,7 +10,6 @@ or tackle); rewards follow the paper's -2..2 scale. Error and fault rates come f
 from __future__ import annotations
 
 import copy
-import json
 import math
 import random
 import re
@@ -38,17 +37,6 @@ _CONTINUES = re.compile(r"(:|as follows\.?|the following\.?)\s*$", re.IGNORECASE
 _RULE_BY_NAME = {r.name: r for r in RULES}
 _DIRECTION_STICKY = set(STICKY_OF_DIRECTION.values())
 
-
-def _knowledge_text(request: SimRequest) -> str:
-    body = request.sections.get("knowledge", "")
-    try:
-        items = json.loads(body)
-    except (json.JSONDecodeError, TypeError):
-        return body
-    if isinstance(items, list):
-        return "\n".join(f"{i.get('title', '')}\n{i.get('code', '')}" if isinstance(i, dict) else str(i)
-                         for i in items)
-    return items if isinstance(items, str) else json.dumps(items)
 
 
 def _state(request: SimRequest, tag: str = "state_json") -> dict[str, Any]:
@@ -300,7 +288,7 @@ class FootballResponder:
 
     def _instantiate(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         kind = request.sections.get("knowledge_type", "policy").strip()
-        names = K.rule_names(_knowledge_text(request))
+        names = K.rule_names(request.knowledge_text())
         if not names:
             return {"thought": "no knowledge was retrieved", "code": f"def {kind}(obs):\n    pass  # no rules"}
         body = "\n".join(f"    # rule: {n}\n" + "\n".join("    " + line for line in K.BY_NAME[n].code.splitlines())
@@ -314,14 +302,14 @@ class FootballResponder:
             return {"thought": "a slip", "action": rng.choice([N_ACTIONS, -1])}
         if rng.random() < sim.policy_random_rate:
             return {"thought": "exploring", "action": rng.randrange(N_ACTIONS)}
-        chosen = apply_rules(K.rule_names(_knowledge_text(request)), state)
+        chosen = apply_rules(K.rule_names(request.knowledge_text()), state)
         if chosen is None:
             return {"thought": "no rule of the knowledge fits; any action", "action": rng.randrange(N_ACTIONS)}
         return {"thought": f"rule {chosen[1]} fits: {ACTION_NAMES[chosen[0]]}", "action": chosen[0]}
 
     def _agent(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         state = _state(request)
-        names = K.rule_names(_knowledge_text(request))
+        names = K.rule_names(request.knowledge_text())
         if names and rng.random() < 0.5:
             chosen = apply_rules(names, state)
             if chosen is not None:

@@ -26,17 +26,6 @@ def _state(request: SimRequest, tag: str = "state_json") -> tuple[game.Board, in
     return game.parse_state(raw)
 
 
-def _knowledge_text(request: SimRequest) -> str:
-    body = request.sections.get("knowledge", "")
-    try:
-        items = json.loads(body)
-    except (json.JSONDecodeError, TypeError):
-        return body
-    if isinstance(items, list):
-        return "\n".join(f"{i.get('title', '')}\n{i.get('code', '')}" if isinstance(i, dict) else str(i)
-                         for i in items)
-    return items if isinstance(items, str) else json.dumps(items)
-
 
 def _illegal(board: game.Board, rng: random.Random) -> int:
     taken = [i for i, v in enumerate(board) if v != game.EMPTY]
@@ -123,7 +112,7 @@ class TicTacToeResponder:
     def _policy(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         board, turn = _state(request)
         legal = request.json("legal_actions") or game.empty_cells(board)
-        names = rules.mentioned(_knowledge_text(request), "policy")
+        names = rules.mentioned(request.knowledge_text(), "policy")
         if request.attempt == 0 and rng.random() < sim.illegal_action_rate:
             return {"thought": "Playing the cell I like best.", "action": _illegal(board, rng)}
         if rng.random() < sim.policy_random_rate:
@@ -139,7 +128,7 @@ class TicTacToeResponder:
         legal = request.json("legal_actions") or game.empty_cells(board)
         if request.attempt == 0 and rng.random() < sim.illegal_action_rate:
             return {"thought": "This cell looks strong.", "action": _illegal(board, rng)}
-        text = _knowledge_text(request)
+        text = request.knowledge_text()
         names = rules.mentioned(text, "policy") or rules.taught(text, "policy")
         if names and rng.random() < 0.5:
             rule, moves = rules.first_applicable(names, board, turn)
@@ -153,7 +142,7 @@ class TicTacToeResponder:
         if action not in game.empty_cells(board):
             raise ValueError(f"dynamics was asked about an illegal action {action}")
         opp = game.other(turn)
-        names = rules.mentioned(_knowledge_text(request), "dynamics")
+        names = rules.mentioned(request.knowledge_text(), "dynamics")
         error = rng.choice(["cell", "reply", "turn"]) if rng.random() < sim.dynamics_error_rate else None
         cell = action
         if error == "cell" and len(game.empty_cells(board)) > 1:

@@ -50,6 +50,18 @@ class SimRequest:
         body = self.sections.get(tag)
         return default if body is None else json.loads(body)
 
+    def knowledge_text(self) -> str:
+        """The <knowledge> section as plain text: a JSON list of pieces becomes their titles and code."""
+        body = self.sections.get("knowledge", "")
+        try:
+            items = json.loads(body)
+        except (json.JSONDecodeError, TypeError):
+            return body
+        if isinstance(items, list):
+            return "\n".join(f"{i.get('title', '')}\n{i.get('code', '')}" if isinstance(i, dict) else str(i)
+                             for i in items)
+        return items if isinstance(items, str) else json.dumps(items)
+
 
 class SimResponder(Protocol):
     """Implemented by each game: the answer (a JSON-able dict) for one request."""
