@@ -13,7 +13,7 @@ import pytest
 from envs.football import FootballDomain
 from envs.football import state as S
 from envs.football.knowledge import rule_names
-from envs.football.rules import RuleBasedAI, overrides
+from envs.football.rules import RuleBasedAI, View, decide, overrides
 from envs.football.sim import FootballResponder, goal_probability, simulate
 from uri_core.domain import IllegalAction, InvalidState, SimInfo, load_domain
 from uri_core.llm.sim import SimRequest, parse_request
@@ -165,6 +165,15 @@ def test_dynamics_and_reward():
         except InvalidState:
             errors += 1
     assert errors >= 10
+    # a next state that stayed wrong after its re-asks is still judged, not refused: refusing failed a
+    # whole rehearsal batch of the football demo
+    broken = copy.deepcopy(nxt)
+    broken["ball_zone"] = [nxt["ball_zone"][0], nxt["ball_zone"][1] % 12 + 1]
+    with pytest.raises(InvalidState, match="owns the ball"):
+        DOMAIN.check_next_state(st, 5, broken)
+    judged = _ask("reward", "reward", knowledge="", observation="", state_json=json.dumps(st), action="5",
+                  next_state_json=json.dumps(broken))
+    assert judged["reward"] == 0.0 and "cannot happen" in judged["thought"]
     assert goal_probability([20, 6]) > goal_probability([17, 6]) > goal_probability([17, 1])
 
 
@@ -194,6 +203,39 @@ def test_rule_based_ai_and_override():
     assert overrides(normal)
     far = S.from_raw(raw_obs(ball=np.array([-0.9, 0.3, 0.0]), ball_owned_team=1, ball_owned_player=0))
     assert not overrides(far)
+
+
+def _carrier_at(x: float, y: float, opponent: tuple[float, float] | None = None) -> dict:
+    """Player 9 of the left team owns the ball at (x, y); right player 5 stands at `opponent` if given."""
+    left = raw_obs()["left_team"][:9].tolist() + [[x, y], [-0.6, 0.3]]
+    right = raw_obs()["right_team"].tolist()
+    right[5] = list(opponent) if opponent else [-0.9, 0.4]
+    return raw_obs(ball=np.array([x, y, 0.1]), ball_owned_team=0, ball_owned_player=9,
+                   left_team=np.array(left), right_team=np.array(right), sticky_actions=np.zeros(10))
+
+
+def test_rule_based_ai_shoots_close_in_and_passes_only_in_its_own_half():
+    def rule(obs: dict) -> str:
+        return decide(View.from_raw(obs))[1]
+
+    assert rule(_carrier_at(0.85, 0.05)) == "shoot_in_box"
+    assert rule(_carrier_at(0.75, 0.05)) == "dribble_forward"      # the edge of the box: carry on first
+    assert rule(_carrier_at(-0.3, 0.0, opponent=(-0.28, 0.0))) == "pass_under_pressure"
+    assert rule(_carrier_at(0.3, 0.0, opponent=(0.32, 0.0))) == "dribble_forward"
+    # in the opponent's half the carrier goes round the man in the way instead of into him
+    action, _ = decide(View.from_raw(_carrier_at(0.3, 0.0, opponent=(0.38, 0.01))))
+    assert action in (4, 6, 3, 7)                                   # top_right, bottom_right, top, bottom
+
+
+def test_rule_based_ai_runs_to_where_the_ball_will_be():
+    me = raw_obs()["left_team"][9]                                   # (-0.05, 0.16)
+    # the ball is level with the player and rolls down the pitch towards him: meet it, do not chase its
+    # present spot (straight right); a ball that stands still is run at directly
+    rolling = raw_obs(ball=np.array([me[0] + 0.1, me[1] - 0.1, 0.0]), ball_direction=np.array([0.0, 0.01, 0.0]))
+    still = raw_obs(ball=np.array([me[0] + 0.1, me[1] - 0.1, 0.0]), ball_direction=np.zeros(3),
+                    sticky_actions=np.array([0] * 8 + [1, 0]))
+    assert decide(View.from_raw(still)) == (4, "chase_ball")        # top_right, to the ball
+    assert decide(View.from_raw(rolling))[0] == 5                    # right, to where it will be
 
 
 def test_bad_prompts_are_rejected():

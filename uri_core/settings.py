@@ -140,10 +140,12 @@ PRESETS |= {
     "football-paper": {"rehearse": {"trajectories": 7500},  # x horizon 10 = the paper's 75,000 transitions
                        "evaluate": {"games": 40, "env": _FOOTBALL_EVAL}},
     "football-demo": {
-        "rehearse": {"trajectories": 100, "batch_size": 50},
+        "rehearse": {"trajectories": 300, "batch_size": 50},
         "introspect": {"n_ens": 5, "ens_epochs": 30, "steps": 2000, "checkpoint_interval": 500, "lr": 3e-4,
                        "alpha": 5.0},
-        "evaluate": {"games": 2, "best_k": 2, "behaviour_games": 1, "env": {**_FOOTBALL_EVAL, "max_steps": 300}},
+        # short matches and no LLM behaviour games (each of their steps costs two LLM calls): the full
+        # 40-match table is benchmarks/football_eval.py's
+        "evaluate": {"games": 2, "best_k": 2, "behaviour_games": 0, "env": {**_FOOTBALL_EVAL, "max_steps": 300}},
     },
     "football-tiny": {
         "understand": {"max_segments": 12, "max_rounds": 2},

@@ -45,7 +45,7 @@ CATALOG: dict[str, tuple[Teaching, ...]] = {
            "the Left goalkeeper has the ball", ("active_player_role", "ball_ownership_player")),
         _t("shoot_in_box", [("shoot", "penalty area"), ("shoot", "box", "between the posts"),
                             ("in front of the goal", "shoot")],
-           "if obs.active_owns_ball and obs.active_zone.x >= 18 and 4 <= obs.active_zone.y <= 8:\n"
+           "if obs.active_owns_ball and obs.active_zone.x >= 19 and 4 <= obs.active_zone.y <= 9:\n"
            "    return action_shot",
            "the active Left player has the ball in the opponent's penalty area", ("ball_zone", "active_player_zone")),
         _t("clear_from_own_box", [("clear", "own box"), ("lost ball", "own box")],
@@ -53,8 +53,9 @@ CATALOG: dict[str, tuple[Teaching, ...]] = {
            "    return action_long_pass",
            "the active Left player has the ball under pressure near his own goal", ("active_player_zone",)),
         _t("pass_under_pressure", [("opponent closes in", "pass"), ("pressure", "short pass")],
-           "if obs.active_owns_ball and opponent_within_one_zone(obs, ahead=True):\n    return action_short_pass",
-           "the active Left player has the ball and an opponent is within a zone ahead of him",
+           "if obs.active_owns_ball and obs.active_zone.x <= 10 and opponent_in_zone(obs, obs.active_zone):\n"
+           "    return action_short_pass",
+           "the active Left player has the ball in his own half and an opponent is on him",
            ("active_player_zone", "nearest_opponent_zone")),
         _t("cut_inside", [("cut inside",)],
            "if obs.active_owns_ball and obs.active_zone.x >= 17 and not 4 <= obs.active_zone.y <= 9:\n"

@@ -1,6 +1,10 @@
 """A rule-based AI for GRF, in the spirit of the Kaggle competition's rule agents: small named situation
 rules (when it fits -> what it does), tried in order. It plays from GRF's raw observation where one is at
-hand, else from the imaginary state (zone centres stand in for coordinates)."""
+hand, else from the imaginary state (zone centres stand in for coordinates).
+
+Its thresholds come from measured matches against the paper's levels (benchmarks/football_eval.py):
+passing under pressure only in our own half, and shooting only from inside x 0.8, each raised the goals
+per match the most (from about 1 to about 3)."""
 
 from __future__ import annotations
 
@@ -11,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from envs.football.state import ACTION_NAMES, N_ACTIONS, zone_centre
+from envs.football.state import ACTION_NAMES, DIRECTION_STEP, N_ACTIONS, zone_centre
 from uri_core.domain import Opponent
 
 A = {name: i for i, name in enumerate(ACTION_NAMES)}
@@ -35,6 +39,7 @@ class View:
     mode: str
     sprinting: bool
     dribbling: bool
+    ball_dir: tuple[float, float] = (0.0, 0.0)   # the ball's motion per step
 
     @classmethod
     def from_raw(cls, obs: dict[str, Any]) -> View:
@@ -47,7 +52,8 @@ class View:
                    i_own_ball=team == 0 and int(obs["ball_owned_player"]) == active,
                    teammates=[(float(p[0]), float(p[1])) for i, p in enumerate(obs["left_team"]) if i != active],
                    opponents=[(float(p[0]), float(p[1])) for p in obs["right_team"]],
-                   mode=_MODE_NAMES[int(obs["game_mode"])], sprinting=bool(sticky[8]), dribbling=bool(sticky[9]))
+                   mode=_MODE_NAMES[int(obs["game_mode"])], sprinting=bool(sticky[8]), dribbling=bool(sticky[9]),
+                   ball_dir=(float(obs["ball_direction"][0]), float(obs["ball_direction"][1])))
 
     @classmethod
     def from_state(cls, state: dict[str, Any]) -> View:
@@ -57,7 +63,16 @@ class View:
                    ball_team=state["ball_ownership"], i_own_ball=state["ball_ownership_player"] == active,
                    teammates=[pos[i] for i in range(11) if i != active], opponents=[pos[i] for i in range(11, 22)],
                    mode=state["game_mode"], sprinting="Sprint" in state["sticky_actions"],
-                   dribbling="Dribble" in state["sticky_actions"])
+                   dribbling="Dribble" in state["sticky_actions"],
+                   ball_dir=_zone_motion(state["ball_direction"]))
+
+
+_BALL_SPEED = 0.02  # a moving ball's typical distance per step, where only its direction is known
+
+
+def _zone_motion(direction: str) -> tuple[float, float]:
+    dx, dy = DIRECTION_STEP[direction]
+    return dx * _BALL_SPEED, -dy * _BALL_SPEED
 
 
 def move_towards(src: tuple[float, float], dst: tuple[float, float]) -> int:
@@ -72,6 +87,9 @@ def _dist(a: tuple[float, float], b: tuple[float, float]) -> float:
     return math.hypot(a[0] - b[0], a[1] - b[1])
 
 
+_CLOSE = 0.04  # an opponent this near (less than a zone) is on the ball carrier
+
+
 def _pressed(v: View, radius: float = 0.07) -> bool:
     """An opponent close by and goal-side of the player."""
     return any(_dist(v.me, o) < radius and o[0] > v.me[0] - 0.01 for o in v.opponents)
@@ -79,6 +97,28 @@ def _pressed(v: View, radius: float = 0.07) -> bool:
 
 def _space_ahead(v: View) -> bool:
     return not any(0 < o[0] - v.me[0] < 0.2 and abs(o[1] - v.me[1]) < 0.1 for o in v.opponents)
+
+
+def _ball_target(v: View) -> tuple[float, float]:
+    """Where to meet the ball: ahead along its motion, by as many steps as it takes to get there, and
+    goal-side of it when we are not."""
+    steps = min(_dist(v.me, v.ball) / 0.015, 12.0)
+    x, y = v.ball[0] + v.ball_dir[0] * steps, v.ball[1] + v.ball_dir[1] * steps
+    if v.ball_team == 2 and v.me[0] > x:
+        x -= 0.03
+    return max(min(x, 1.0), -1.0), max(min(y, 0.42), -0.42)
+
+
+def _carry_target(v: View) -> tuple[float, float]:
+    """Towards goal, veering away from the nearest opponent in the way."""
+    ahead = [o for o in v.opponents if 0 < o[0] - v.me[0] < 0.15 and abs(o[1] - v.me[1]) < 0.06]
+    if not ahead:
+        return (1.0, 0.0) if v.me[0] > 0.6 else (1.0, v.me[1] * 0.7)
+    o = min(ahead, key=lambda p: _dist(v.me, p))
+    side = -1.0 if o[1] > v.me[1] else 1.0
+    if abs(v.me[1] + side * 0.1) > 0.38:
+        side = -side
+    return (v.me[0] + 0.1, v.me[1] + side * 0.1)
 
 
 @dataclass(frozen=True)
@@ -116,20 +156,24 @@ RULES: tuple[Rule, ...] = (
     Rule("keeper_clearance", lambda v: v.i_own_ball and v.role == "Goalkeeper", lambda v: A["long_pass"],
          "the goalkeeper has the ball: clear it long"),
     # attack
-    Rule("shoot_in_box", lambda v: v.i_own_ball and v.me[0] > 0.7 and abs(v.me[1]) < 0.25,
-         lambda v: A["shot"], "in the opponent's penalty area with the ball: shoot"),
+    # from the edge of the box (x 0.7-0.8) the keeper saved almost every shot in measured matches; from
+    # inside x 0.8 about a third went in, so the carrier runs on to there first
+    Rule("shoot_in_box", lambda v: v.i_own_ball and v.me[0] > 0.8 and abs(v.me[1]) < 0.2,
+         lambda v: A["shot"], "inside the opponent's penalty area, ten metres out, with the ball: shoot"),
     Rule("clear_from_own_box", lambda v: v.i_own_ball and v.me[0] < -0.7 and _pressed(v),
          lambda v: A["long_pass"], "pressed in our own box: clear long"),
-    Rule("pass_under_pressure", lambda v: v.i_own_ball and _pressed(v) and v.me[0] < 0.6,
-         lambda v: A["short_pass"], "an opponent closes in: pass to the nearest teammate in our direction"),
+    Rule("pass_under_pressure", lambda v: v.i_own_ball and _pressed(v, _CLOSE) and v.me[0] < 0.0,
+         lambda v: A["short_pass"],
+         "in our own half an opponent closes in: pass to the nearest teammate in our direction"),
     Rule("cut_inside", lambda v: v.i_own_ball and v.me[0] > 0.55 and abs(v.me[1]) > 0.2,
          lambda v: _run(v, (0.9, 0.0), sprint=False), "wide near the box: cut inside towards goal"),
     Rule("dribble_forward", lambda v: v.i_own_ball,
-         lambda v: _run(v, (v.me[0] + 0.2, v.me[1] * 0.8), sprint=_space_ahead(v)),
-         "the ball and nothing better: run at goal, sprinting when there is space"),
+         lambda v: _run(v, _carry_target(v), sprint=_space_ahead(v)),
+         "the ball and nothing better: run at goal around the man in the way, sprinting when there is space"),
     # defence
     Rule("chase_ball", lambda v: v.ball_team != 1,
-         lambda v: _run(v, v.ball, sprint=_dist(v.me, v.ball) > 0.05), "they have the ball or it is loose: go to it"),
+         lambda v: _run(v, _ball_target(v), sprint=_dist(v.me, v.ball) > 0.03),
+         "they have the ball or it is loose: run to where it will be, goal-side of it"),
     Rule("support_run", lambda v: True, lambda v: _run(v, (min(v.ball[0] + 0.15, 0.85), v.me[1]), sprint=False),
          "a teammate has the ball: move up in support"),
 )

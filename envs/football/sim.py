@@ -30,6 +30,7 @@ from envs.football.state import (
     game_time,
     in_penalty_area,
 )
+from uri_core.domain import InvalidState
 from uri_core.llm.sim import SimRequest
 from uri_core.settings import SimSettings
 
@@ -326,7 +327,13 @@ class FootballResponder:
 
     def _reward(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         state, action = _state(request), _action(request)
-        nxt = _state(request, "next_state_json")
+        try:
+            nxt = _state(request, "next_state_json")
+        except InvalidState as exc:
+            # a dynamics answer that stayed wrong after its re-asks: the rollout flags the step and ends the
+            # trajectory there, and a reward model still answers about it rather than refusing the request
+            return {"thought": f"The next state cannot happen ({exc}), so nothing is gained or lost.",
+                    "reward": 0.0}
         reward, why = dense_reward(state, action, nxt)
         if rng.random() < sim.reward_error_rate:
             reward = rng.choice([r for r in (-2, -1, 0, 1, 2) if r != reward])
