@@ -279,10 +279,10 @@ def estimate_cmd(domain: str = typer.Argument(..., help="the game, e.g. tictacto
     from pydantic import ValidationError
 
     from uri_core.estimate import Assumptions, estimate
-    from uri_core.settings import load_settings
+    from uri_core.settings import load_settings, preset_for
 
     try:
-        settings = load_settings(preset=preset, model=model)
+        settings = load_settings(preset=preset_for(domain, preset), model=model)
     except ValidationError as err:
         fail(str(err))
     result = estimate(settings, _load_domain(domain), Assumptions(episode_steps=episode_steps))

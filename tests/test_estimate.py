@@ -146,3 +146,14 @@ def test_cli_estimate_bad_preset(clean_env: Path) -> None:
 
     result = CliRunner().invoke(app, ["estimate", "tictactoe", "--preset", "huge"])
     assert result.exit_code != 0 and "unknown preset 'huge'" in result.output
+
+
+def test_cli_estimate_uses_the_games_own_preset(clean_env: Path) -> None:
+    """football's paper preset rehearses 7,500 trajectories (75,000 transitions), not the generic 1,500."""
+    from flows.cli import app
+
+    result = CliRunner().invoke(app, ["estimate", "football", "--preset", "paper", "--episode-steps", "10", "--json"])
+    assert result.exit_code == 0, result.output
+    out = json.loads(result.stdout)
+    policy = next(r for r in out["roles"] if r["role"] == "policy")
+    assert out["preset"] == "football-paper" and policy["calls"] >= 75_000
