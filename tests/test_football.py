@@ -248,7 +248,7 @@ def test_bad_prompts_are_rejected():
 def test_initial_states_are_stored_and_valid():
     from envs.football import INITIAL_STATES
 
-    assert INITIAL_STATES.exists()  # shipped: 2 rule-based matches against the hard built-in AI
+    assert INITIAL_STATES.exists()  # shipped: 8 rule-based matches against the hard built-in AI
     states = DOMAIN.initial_states(5, seed=1)
     assert len(states) == 5 and states == DOMAIN.initial_states(5, seed=1)
     assert all(S.canonical(s) == s for s in states)

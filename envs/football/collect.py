@@ -52,7 +52,7 @@ def write_states(rows: list[dict[str, Any]], path: Path) -> None:
 def load_states(path: Path) -> list[dict[str, Any]]:
     if not path.exists():
         raise FileNotFoundError(f"no initial states at {path}; make them with "
-                                "`python -m envs.football.collect --matches 2 --every 30`")
+                                "`python -m envs.football.collect --matches 8 --every 15`")
     table = pq.read_table(path, columns=["state_json"])
     states = []
     for i, text in enumerate(table.column("state_json").to_pylist()):
@@ -71,8 +71,8 @@ if __name__ == "__main__":
     from envs.football import INITIAL_STATES
 
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--matches", type=int, default=2)
-    parser.add_argument("--every", type=int, default=30)
+    parser.add_argument("--matches", type=int, default=8)
+    parser.add_argument("--every", type=int, default=15)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=INITIAL_STATES)
     args = parser.parse_args()
