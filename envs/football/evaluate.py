@@ -45,6 +45,7 @@ def play_one(spec: str | Opponent, level: str, seed: int, override: bool = False
     player = load_football_player(spec) if isinstance(spec, str) else spec
     rng = np.random.default_rng(seed)
     env = FootballDomain().make_env(level, max_steps=max_steps, override=override)
+    threads = _one_torch_thread(player)
     try:
         _, info = env.reset(seed=seed)
         done = False
@@ -56,10 +57,28 @@ def play_one(spec: str | Opponent, level: str, seed: int, override: bool = False
             done = term or trunc
     finally:
         env.close()
+        if threads:
+            import torch
+
+            torch.set_num_threads(threads)
     left, right = info["state"]["score"]
     steps = env._steps
     return {"seed": seed, "left": left, "right": right, "steps": steps,
             "overridden": info.get("overridden", 0) / max(steps, 1)}
+
+
+def _one_torch_thread(player: Opponent) -> int:
+    """A learned policy acts on one state per step: torch's default thread pool only adds wake-ups there,
+    which measured 6 ms per layer (instead of microseconds) on two busy cores. Returns the old count."""
+    from uri_core.evaluate import PolicyPlayer
+
+    if not isinstance(player, PolicyPlayer):
+        return 0
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    return threads
 
 
 def _run(args: tuple) -> dict[str, Any]:
