@@ -9,7 +9,9 @@ from __future__ import annotations
 import math
 import multiprocessing
 import time
+from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -45,40 +47,41 @@ def play_one(spec: str | Opponent, level: str, seed: int, override: bool = False
     player = load_football_player(spec) if isinstance(spec, str) else spec
     rng = np.random.default_rng(seed)
     env = FootballDomain().make_env(level, max_steps=max_steps, override=override)
-    threads = _one_torch_thread(player)
     try:
         _, info = env.reset(seed=seed)
         done = False
-        while not done:
-            # the rule-based AI plays from GRF's exact coordinates where it has them
-            action = player.act_raw(info["raw"], rng) if isinstance(player, RuleBasedAI) \
-                else player.act(info["state"], rng)
-            _, _, term, trunc, info = env.step(action)
-            done = term or trunc
+        with _one_torch_thread(player):
+            while not done:
+                # the rule-based AI plays from GRF's exact coordinates where it has them
+                action = player.act_raw(info["raw"], rng) if isinstance(player, RuleBasedAI) \
+                    else player.act(info["state"], rng)
+                _, _, term, trunc, info = env.step(action)
+                done = term or trunc
     finally:
         env.close()
-        if threads:
-            import torch
-
-            torch.set_num_threads(threads)
     left, right = info["state"]["score"]
     steps = env._steps
     return {"seed": seed, "left": left, "right": right, "steps": steps,
             "overridden": info.get("overridden", 0) / max(steps, 1)}
 
 
-def _one_torch_thread(player: Opponent) -> int:
+@contextmanager
+def _one_torch_thread(player: Opponent) -> Iterator[None]:
     """A learned policy acts on one state per step: torch's default thread pool only adds wake-ups there,
-    which measured 6 ms per layer (instead of microseconds) on two busy cores. Returns the old count."""
+    which measured 6 ms per layer (instead of microseconds) on two busy cores."""
     from uri_core.evaluate import PolicyPlayer
 
     if not isinstance(player, PolicyPlayer):
-        return 0
+        yield
+        return
     import torch
 
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
-    return threads
+    try:
+        yield
+    finally:
+        torch.set_num_threads(threads)
 
 
 def _run(args: tuple) -> dict[str, Any]:

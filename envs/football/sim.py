@@ -39,7 +39,6 @@ _RULE_BY_NAME = {r.name: r for r in RULES}
 _DIRECTION_STICKY = set(STICKY_OF_DIRECTION.values())
 
 
-
 def _state(request: SimRequest, tag: str = "state_json") -> dict[str, Any]:
     raw = request.json(tag)
     if raw is None:
