@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import json
 import os
 import subprocess
@@ -12,6 +13,7 @@ from pathlib import Path
 import pytest
 from conftest import EchoAnswer, prompt
 
+from uri_core.llm.cache import ResponseCache
 from uri_core.llm.errors import InvalidAnswerError, MissingCredentialsError, ProviderError
 from uri_core.llm.gateway import AnswerRejected
 from uri_core.llm.sim import SimEngine, count_tokens
@@ -213,6 +215,21 @@ def test_the_usage_table_counts_right(make_gateway):
     assert again.value.echo == "0" and a["model"] == "sim/toy"
     # the ledger lives in the workspace: a new gateway on it reads the same table
     assert make_gateway().usage() == gw.usage()
+
+
+def test_a_failed_batch_has_its_usage_on_disk_when_it_ends(make_gateway):
+    gw = make_gateway()
+
+    async def two_calls_then_crash() -> None:
+        await asyncio.gather(*(gw.acomplete(stage="batch", role="policy", messages=prompt(echo=str(i)),
+                                            response_model=EchoAnswer) for i in range(2)))
+        raise RuntimeError("the task died after its calls")
+
+    with pytest.raises(RuntimeError, match="died after its calls"):
+        gw.run(two_calls_then_crash())
+    # a fresh reader (another process, or the rerun) sees what the crashed batch spent
+    rows = [r for r in ResponseCache(gw.cache.path).usage_rows() if r["stage"] == "batch"]
+    assert [(r["calls"], r["valid_first"]) for r in rows] == [(2, 2)]
 
 
 # ---------------------------------------------------------------- secrets

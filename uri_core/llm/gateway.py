@@ -303,8 +303,14 @@ class Gateway:
         return self.run(self.acomplete(**kwargs))
 
     def run(self, coro: Awaitable[Any]) -> Any:
-        """Run a coroutine on the process's LLM event loop and wait for it (callable from any thread)."""
-        return asyncio.run_coroutine_threadsafe(coro, _background_loop()).result()
+        """Run a coroutine on the process's LLM event loop and wait for it (callable from any thread).
+
+        The batch's usage counts are on disk when this returns or raises, so another process (or a
+        rerun after a crash) reads what the batch spent."""
+        try:
+            return asyncio.run_coroutine_threadsafe(coro, _background_loop()).result()
+        finally:
+            self.cache.flush()
 
     def gather(self, coros: Iterable[Awaitable[Any]], return_exceptions: bool = False) -> list[Any]:
         async def _all() -> list[Any]:
