@@ -2,9 +2,10 @@
 0.01, 0.05, 0.25) and the stock scenarios (0.05, 0.6, 0.95); win/draw/loss, goal difference per match with
 95% intervals, and the wall time.
 
-Players: random, rule-based, llm-agent, llm-rag (through the settings' model; sim/football offline) or a
-trained policy's path; `+override` after a name turns on appendix B.3's low-level control (the rule-based
-AI acts at set pieces and in duels for a ball not ours within one zone).
+Players: random, rule-based, rule-based-zones (the same rules seeing only the compact state, as a learned
+policy does), llm-agent, llm-rag (through the settings' model; sim/football offline) or a trained policy's
+path; `+override` after a name turns on appendix B.3's low-level control (the rule-based AI acts at set
+pieces and in duels for a ball not ours within one zone).
 Usage: python benchmarks/football_eval.py [--games N] [--max-steps S] [--players random rule-based ...]
 """
 

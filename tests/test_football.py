@@ -13,7 +13,7 @@ import pytest
 from envs.football import FootballDomain
 from envs.football import state as S
 from envs.football.knowledge import rule_names
-from envs.football.rules import RuleBasedAI, View, decide, overrides
+from envs.football.rules import RuleBasedAI, View, ZoneRuleBasedAI, decide, overrides
 from envs.football.sim import FootballResponder, goal_probability, simulate
 from uri_core.domain import IllegalAction, InvalidState, SimInfo, load_domain
 from uri_core.llm.sim import SimRequest, parse_request
@@ -225,6 +225,16 @@ def test_rule_based_ai_shoots_close_in_and_passes_only_in_its_own_half():
     # in the opponent's half the carrier goes round the man in the way instead of into him
     action, _ = decide(View.from_raw(_carrier_at(0.3, 0.0, opponent=(0.38, 0.01))))
     assert action in (4, 6, 3, 7)                                   # top_right, bottom_right, top, bottom
+
+
+def test_the_zone_player_decides_from_the_compact_state_alone():
+    # 0.205 off the centre line is outside the shooting lane in GRF's coordinates, but its zone's centre
+    # (row 9, y 0.175) is inside it: the rules shoot from the zone and cut inside from the exact spot
+    obs = _carrier_at(0.85, 0.205)
+    rng = np.random.default_rng(0)
+    assert ZoneRuleBasedAI().act(S.from_raw(obs), rng) == S.ACTION_NAMES.index("shot")
+    assert decide(View.from_raw(obs))[1] == "cut_inside"
+    assert isinstance(DOMAIN.players()["rule-based-zones"](), ZoneRuleBasedAI)
 
 
 def test_rule_based_ai_runs_to_where_the_ball_will_be():

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from envs.football import state as S
-from envs.football.rules import RandomPlayer, RuleBasedAI
+from envs.football.rules import RandomPlayer, RuleBasedAI, ZoneRuleBasedAI
 from uri_core.domain import Domain, IllegalAction, Opponent, SimInfo
 
 _HERE = Path(__file__).parent
@@ -25,7 +25,7 @@ LEVELS: dict[str, dict[str, Any]] = {
     "stock-hard": {"scenario": "11_vs_11_hard_stochastic"},     # 0.95
 }
 
-__all__ = ["ENV_ID", "LEVELS", "BuiltinAI", "FootballDomain", "RuleBasedAI", "RandomPlayer"]
+__all__ = ["ENV_ID", "LEVELS", "BuiltinAI", "FootballDomain", "RuleBasedAI", "RandomPlayer", "ZoneRuleBasedAI"]
 
 
 class BuiltinAI(Opponent):
@@ -133,7 +133,7 @@ class FootballDomain(Domain):
             return LLMAgentPlayer(gateway, self, knowledge=knowledge, embedder=embedder)
 
         return {"random": lambda **_: RandomPlayer(), "rule-based": lambda **_: RuleBasedAI(),
-                "llm-agent": llm_agent, "llm-rag": llm_rag}
+                "rule-based-zones": lambda **_: ZoneRuleBasedAI(), "llm-agent": llm_agent, "llm-rag": llm_rag}
 
     def sim_responder(self):
         from envs.football.sim import FootballResponder

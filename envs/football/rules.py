@@ -198,6 +198,16 @@ class RuleBasedAI(Opponent):
         return decide(View.from_raw(obs))[0]
 
 
+class ZoneRuleBasedAI(Opponent):
+    """The same rules deciding from the imaginary state alone (zone centres stand in for coordinates), as a
+    learned policy must: the reference for what a player that sees only the compact state can reach."""
+
+    name = "rule-based-zones"
+
+    def act(self, state: dict[str, Any], rng: np.random.Generator) -> int:
+        return decide(View.from_state(state))[0]
+
+
 class RandomPlayer(Opponent):
     name = "random"
 
