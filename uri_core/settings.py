@@ -141,7 +141,7 @@ PRESETS |= {
                        "evaluate": {"games": 40, "env": _FOOTBALL_EVAL}},
     "football-demo": {
         # 1,200 trajectories (12,000 transitions): with 300 the policy won 8% at the paper's levels, with
-        # 1,200 about half (README, "Measured results"); rehearsal is most of the demo's half hour
+        # 1,200 45% (README, "Measured results"); rehearsal is most of the demo's half hour
         "rehearse": {"trajectories": 1200, "batch_size": 100},
         "introspect": {"n_ens": 5, "ens_epochs": 30, "steps": 2000, "checkpoint_interval": 500, "lr": 3e-4,
                        "alpha": 5.0},
