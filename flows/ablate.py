@@ -1,46 +1,84 @@
-"""Ablations as settings of the same pipeline, evaluated the same way (issue: URI vs its parts).
+"""Ablations as settings of the same pipeline, evaluated the same way.
 
-- uri: CIQL at the default error rates (the main run);
-- cql: plain CQL on the same data (eta_T = eta_R = 0);
-- uri @0.3 and cql @0.3: both with the simulated dynamics and reward error rates raised to 0.3.
-The simulated LLM-as-agent with URI's knowledge (the behaviour the data came from) is in every
-evaluation table as `llm-behaviour`. Variants live under <workspace>/ablations/ and share the main
-workspace's LLM cache: what a variant asks the same way is not asked twice.
+Two families (`uri ablate DOMAIN [--books]`), each variant in its own workspace under
+<workspace>/ablations/, sharing the main workspace's LLM cache (what a variant asks the same way is not
+asked twice):
+
+- introspection (the default): CIQL against plain CQL (eta_T = eta_R = 0), at the default error rates and
+  with the simulated dynamics and reward error rates raised to 0.3, with the game's check of every imagined
+  next state (which re-asks a wrong one) and without it (a wrong state is kept and trained on);
+- books (--books): the game's book against no book (rollouts retrieve no knowledge) and the variants the
+  game ships (`Domain.ablation_books`: for Tic-Tac-Toe the book without its strategy, a contrarian book,
+  and the book with its priorities reversed).
+
+Every row is the last checkpoint's result; the behaviour policy the data came from (`llm-behaviour`) is
+evaluated beside it.
 """
 
 from __future__ import annotations
 
 import re
+from pathlib import Path
 from typing import Any
 
 from flows.common import settings_for, task_runner
 from flows.pipeline import pipeline_flow
 from flows.reports import write_json
+from uri_core.domain import load_domain
 
 NOISY = {"dynamics_error_rate": 0.3, "reward_error_rate": 0.3}
+CQL = {"eta_t": 0.0, "eta_r": 0.0}
+UNCHECKED = {"check_dynamics": False}
 VARIANTS: dict[str, dict[str, Any]] = {
     "uri (CIQL)": {},
-    "plain CQL": {"introspect": {"eta_t": 0.0, "eta_r": 0.0}},
+    "plain CQL": {"introspect": CQL},
     "uri (CIQL), errors 0.3": {"sim": NOISY},
-    "plain CQL, errors 0.3": {"sim": NOISY, "introspect": {"eta_t": 0.0, "eta_r": 0.0}},
+    "plain CQL, errors 0.3": {"sim": NOISY, "introspect": CQL},
+    "uri (CIQL), errors 0.3, unchecked": {"sim": NOISY, "rehearse": UNCHECKED},
+    "plain CQL, errors 0.3, unchecked": {"sim": NOISY, "rehearse": UNCHECKED, "introspect": CQL},
 }
+SHIPPED, NO_BOOK = "shipped book", "no book"
+ROW_POLICIES = ("uri (last checkpoint)", "llm-behaviour (data policy)")
 
 
 def _slug(name: str) -> str:
     return re.sub(r"[^a-z0-9]+", "-", name.lower()).strip("-")
 
 
-def run_ablations(domain: str, preset: str = "demo", model: str | None = None, workspace: str | None = None,
-                  ) -> list[dict[str, Any]]:
+def _run_variants(domain: str, preset: str, model: str | None, workspace: str | None,
+                  variants: dict[str, tuple[str | None, dict[str, Any]]], report: str) -> list[dict[str, Any]]:
     base = settings_for(domain, preset, model, workspace)
     rows: list[dict[str, Any]] = []
-    for name, overrides in VARIANTS.items():
-        ws = base.workspace if not overrides else base.workspace / "ablations" / _slug(name)
+    for name, (book, overrides) in variants.items():
+        ws = base.workspace if not overrides and book is None else base.workspace / "ablations" / _slug(name)
         merged = {**overrides, "llm_cache": str(base.llm_cache_path)}
         settings = settings_for(domain, preset, model, str(ws), merged)
         summary = pipeline_flow.with_options(task_runner=task_runner(settings))(domain, preset, model, str(ws),
-                                                                                None, merged)
+                                                                                book, merged)
         for r in summary["evaluation"]:
-            rows.append({"variant": name, **r})
-    write_json(base.workspace / "reports" / "ablations.json", rows)
+            if r["policy"] in ROW_POLICIES:
+                rows.append({"variant": name, **r})
+    write_json(base.workspace / "reports" / report, rows)
     return rows
+
+
+def run_ablations(domain: str, preset: str = "demo", model: str | None = None, workspace: str | None = None,
+                  ) -> list[dict[str, Any]]:
+    return _run_variants(domain, preset, model, workspace, {k: (None, v) for k, v in VARIANTS.items()},
+                         "ablations.json")
+
+
+def book_variants(domain: str) -> dict[str, tuple[str | None, dict[str, Any]]]:
+    game = load_domain(domain)
+    # the behaviour policy plays by matches (LLM calls per move); the exact opponents keep the table cheap
+    exact = {"evaluate": {"opponents": ["random", "minimax", "minimax-noise"]}} if domain == "tictactoe" else {}
+    out: dict[str, tuple[str | None, dict[str, Any]]] = {
+        SHIPPED: (None, exact), NO_BOOK: (None, {**exact, "rehearse": {"use_knowledge": False}})}
+    for name, path in game.ablation_books().items():
+        out[name] = (str(Path(path)), exact)
+    return out
+
+
+def run_book_ablations(domain: str, preset: str = "demo", model: str | None = None, workspace: str | None = None,
+                       ) -> list[dict[str, Any]]:
+    return _run_variants(domain, preset, model, workspace, book_variants(domain), "book_ablations.json")

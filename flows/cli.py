@@ -65,7 +65,7 @@ def _load_domain(name: str) -> Any:
         fail(str(err.args[0]))
 
 
-def _player_deps(spec: str, domain: Any, knowledge_path: str | None, eps: float | None) -> dict[str, Any]:
+def _player_deps(spec: str, domain: Any, book: str | None, eps: float | None) -> dict[str, Any]:
     deps: dict[str, Any] = {}
     if eps is not None:
         deps["eps"] = eps
@@ -73,23 +73,18 @@ def _player_deps(spec: str, domain: Any, knowledge_path: str | None, eps: float 
         return deps
     from uri_core.embed import Embedder
     from uri_core.llm.gateway import open_gateway
-    from uri_core.schemas import Knowledge
     from uri_core.settings import load_settings
+    from uri_core.understand.ingest import BookError, ingest
 
     settings = load_settings()
     deps["gateway"] = open_gateway(settings, domain.name)
     if spec == "llm-rag":
-        if not knowledge_path:
-            fail("llm-rag needs --knowledge PATH, a JSONL file of knowledge records")
-        records = []
-        with open(knowledge_path, encoding="utf-8") as fh:
-            for n, line in enumerate(fh, 1):
-                if line.strip():
-                    try:
-                        records.append(Knowledge.model_validate_json(line))
-                    except ValueError as err:
-                        fail(f"{knowledge_path}:{n}: not a knowledge record: {err}")
-        deps["knowledge"] = records
+        from pathlib import Path
+
+        try:
+            deps["passages"] = [s.text for s in ingest(Path(book) if book else domain.book_path())]
+        except BookError as err:
+            fail(str(err))
         deps["embedder"] = Embedder(settings.embedding_model, cache=deps["gateway"].cache)
     return deps
 
@@ -103,7 +98,8 @@ def evaluate_cmd(
     games: int | None = typer.Option(None, "--games", help="matches to play (default: settings evaluate.games)"),
     seed: int = typer.Option(0, "--seed"),
     eps: float | None = typer.Option(None, "--eps", help="minimax-noise's random-move rate (default 0.3)"),
-    knowledge: str | None = typer.Option(None, "--knowledge", help="JSONL of knowledge records, for llm-rag"),
+    book: str | None = typer.Option(None, "--book", help="for llm-rag: the book whose passages it retrieves "
+                                    "(default: the game's own)"),
     level: str | None = typer.Option(None, "--level", help="play the game's built-in AI at this level instead of "
                                      "--opponent (football: paper-easy ... stock-hard)"),
     override: bool = typer.Option(False, "--override", help="with --level: football's B.3 low-level control"),
@@ -126,14 +122,14 @@ def evaluate_cmd(
         try:
             n = games if games is not None else load_settings().evaluate.games
             result = domain.evaluate_level(policy, level, n, seed=seed, workers=workers, override=override,
-                                           max_steps=max_steps, **_player_deps(policy, domain, knowledge, eps))
+                                           max_steps=max_steps, **_player_deps(policy, domain, book, eps))
         except (ValueError, FileNotFoundError) as err:
             fail(str(err))
         emit(result.model_dump(), as_json)
         return
     try:
-        player = load_player(domain, policy, **_player_deps(policy, domain, knowledge, eps))
-        rival = load_player(domain, opponent, **_player_deps(opponent, domain, knowledge, eps))
+        player = load_player(domain, policy, **_player_deps(policy, domain, book, eps))
+        rival = load_player(domain, opponent, **_player_deps(opponent, domain, book, eps))
         n = games if games is not None else load_settings().evaluate.games
         result = evaluate(domain, player, rival, exact=exact, games=n, seed=seed)
     except (ValueError, FileNotFoundError) as err:

@@ -121,13 +121,19 @@ def run(domain: str = DOMAIN, preset: str = PRESET, model: str = MODEL, workspac
 
 @app.command()
 def ablate(domain: str = DOMAIN, preset: str = PRESET, model: str = MODEL, workspace: str = WORKSPACE,
+           books: bool = typer.Option(False, "--books", help="the book ablation: no book, and the game's variant "
+                                      "books (for Tic-Tac-Toe: no strategy, contrarian, reversed priorities)"),
            as_json: bool = JSON) -> None:
-    """URI against its ablations: plain CQL (no uncertainty penalties) and CIQL vs CQL at 0.3 error rates."""
-    from flows.ablate import run_ablations
+    """URI against its ablations: plain CQL and higher error rates with and without the game's check of
+    imagined states; or, with --books, the book against no book and other books."""
+    from flows.ablate import run_ablations, run_book_ablations
 
     s = _settings(domain, preset, model, workspace)
-    table = _guarded(run_ablations, domain, preset, model, str(s.workspace))
-    emit(table if as_json else table, as_json, title="ablations")
+    runner = run_book_ablations if books else run_ablations
+    table = _guarded(runner, domain, preset, model, str(s.workspace))
+    columns = ("variant", "policy", "opponent", "win", "draw", "loss", "net", "games")
+    emit(table if as_json else [{k: r.get(k) for k in columns} for r in table], as_json,
+         title="book ablations" if books else "ablations")
 
 
 @app.command()

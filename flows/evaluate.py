@@ -32,7 +32,8 @@ BEHAVIOUR = "llm-behaviour (data policy)"
 
 
 def opponent_player(rt: Runtime, name: str) -> Opponent:
-    return load_player(rt.domain, name, gateway=rt.gateway, knowledge=rt.store.knowledge(), embedder=rt.embedder)
+    return load_player(rt.domain, name, gateway=rt.gateway, passages=[s.text for s in rt.store.segments()],
+                       embedder=rt.embedder)
 
 
 def behaviour_player(rt: Runtime, settings: Settings) -> BehaviourPlayer:

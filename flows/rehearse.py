@@ -51,7 +51,9 @@ def run_rehearse(domain: str, settings: Settings) -> dict[str, Any]:
     rt = runtime(domain, settings)
     started, before = time.perf_counter(), usage_rows(rt, "rehearse")
     knowledge = {k: rt.store.knowledge(k) for k in KINDS}
-    if not any(knowledge.values()):
+    if not settings.rehearse.use_knowledge:
+        knowledge = {k: [] for k in KINDS}
+    elif not any(knowledge.values()):
         raise RuntimeError(f"no knowledge in {rt.store.path}: run the understand stage first")
 
     scope = cached(scope_task, settings)

@@ -102,6 +102,13 @@ def run_understand(domain: str, settings: Settings, book: str | None = None) -> 
     create_markdown_artifact(key="understand-llm-usage", markdown="# LLM usage: understand\n\n" + markdown_table(usage))
     result = {"segments": len(segments), "counts": counts, "final": {k: len(v) for k, v in current.items()},
               "usage": usage, "seconds": round(time.perf_counter() - started, 2)}
+    if settings.role("extract", domain).model.startswith("sim/"):
+        from uri_core.sim.report import reading_report
+
+        grammar = getattr(rt.domain.sim_responder(), "grammar", None)
+        if grammar is not None:
+            result["reading"] = reading_report(grammar, [s.text for s in segments])
+            log.info("the simulated reader read %(read)d of %(sentences)d sentences", result["reading"])
     write_json(reports / "understand.json", result)
     return result
 

@@ -80,17 +80,16 @@ def test_llm_agent_through_the_simulated_gateway(tmp_path):
 
 
 @pytest.mark.slow
-def test_llm_rag_retrieves_three_pieces_and_plays(tmp_path):
-    from envs.tictactoe import rules
+def test_llm_rag_retrieves_three_passages_and_plays(tmp_path):
     from uri_core.embed import Embedder
     from uri_core.llm.gateway import open_gateway
-    from uri_core.schemas import Knowledge
+    from uri_core.understand.ingest import ingest
 
     gateway = open_gateway(Settings(home=tmp_path), "tictactoe")
-    knowledge = [Knowledge(id=n, kind="policy", round=0, title=rules.BY_NAME[n].title, code=rules.rule_function(n))
-                 for n in ("take_win", "block_win", "take_centre", "take_corner")]
-    rag = load_player(D, "llm-rag", gateway=gateway, knowledge=knowledge, embedder=Embedder())
-    assert len(rag.retrieve(D.state_text({"board": [0] * 9, "player_turn": 1}))) == 3
+    passages = [s.text for s in ingest(D.book_path())]
+    rag = load_player(D, "llm-rag", gateway=gateway, passages=passages, embedder=Embedder())
+    got = rag.retrieve(D.state_text({"board": [0] * 9, "player_turn": 1}))
+    assert len(got) == 3 and all(p["text"] in passages for p in got)
     assert play_match(D, rag, RandomPlayer(), games=4, seed=1).games == 4
 
 

@@ -10,9 +10,9 @@ from typing import Any
 import numpy as np
 import pytest
 
-from envs.tictactoe import game, rules
+from envs.tictactoe import game
 from envs.tictactoe.env import TicTacToeEnv
-from envs.tictactoe.sim import TicTacToeResponder, dense_reward
+from envs.tictactoe.sim import GRAMMAR, TicTacToeResponder
 from uri_core.domain import Opponent, load_domain
 from uri_core.embed import Embedder
 from uri_core.llm.cache import ResponseCache
@@ -23,19 +23,35 @@ from uri_core.rehearse.rollout import Rehearsal, rollout, rollout_batch, traject
 from uri_core.rehearse.scope import scope_kind, scope_text
 from uri_core.schemas import KINDS, Knowledge, Transition
 from uri_core.settings import RehearseSettings, Settings, SimSettings
+from uri_core.sim import reader
 from uri_core.store import Store
 from uri_core.understand.aggregate import piece_text
 
 D = load_domain("tictactoe")
 EXACT = SimSettings(policy_random_rate=0.0, dynamics_error_rate=0.0, reward_error_rate=0.0, illegal_action_rate=0.0)
-RULES = {"policy": ["take_win", "block_win", "make_fork", "take_centre", "take_corner", "take_edge"],
-         "dynamics": ["place_mark", "alternate_turns", "line_wins", "full_board_draw"],
-         "reward": ["reward_win", "reward_block"]}
+# what the store holds: each sentence read by the simulated reader into one piece
+TEACHING = {"policy": ["First, complete your own line to win.", "Second, block the opponent's two in a row.",
+                       "Third, create a fork.", "Fourth, take the centre.", "Fifth, take a corner.",
+                       "Last, play an edge."],
+            "dynamics": ["On a turn the player places one mark in an empty cell.", "The players take turns.",
+                         "Three in a row wins the game.",
+                         "If all nine cells are filled and nobody has three in a row, the game is a draw."],
+            "reward": ["A winning move earns +2.", "A move that blocks the opponent's two in a row earns +1."]}
 
 
 def knowledge(kind: str) -> list[Knowledge]:
-    return [Knowledge(id=f"{kind}-{name}", kind=kind, round=0, title=rules.BY_NAME[name].title,
-                      code=rules.rule_function(name), segment_ids=[f"s-{name}"]) for name in RULES[kind]]
+    out = []
+    for i, sentence in enumerate(TEACHING[kind]):
+        (title, code), = reader.pieces(reader.read(sentence, GRAMMAR), kind)
+        out.append(Knowledge(id=f"{kind}-{i}", kind=kind, round=0, title=title, code=code, segment_ids=[f"s-{i}"]))
+    return out
+
+
+def book_reward(board: tuple[int, ...], action: int) -> int:
+    """The reward the two reward sentences above give X's move."""
+    if action in game.winning_cells(board, game.X):
+        return 2
+    return 1 if action in game.winning_cells(board, game.O) else 0
 
 
 @pytest.fixture
@@ -65,7 +81,7 @@ def test_scope_retrieval_returns_the_kind_asked_ranked_by_similarity(workspace: 
     r = make(workspace, rehearse=RehearseSettings(n_ret=4))
     store, embedder = r.retriever.store, r.retriever.embedder
     assert {s.knowledge_id for s in store.scopes("policy")} == {p.id for p in knowledge("policy")}
-    block = next(s for s in store.scopes("policy") if s.knowledge_id == "policy-block_win")
+    block = next(s for s in store.scopes("policy") if s.knowledge_id == "policy-1")
     hits = store.scope_search(embedder.embed([scope_text(block)])[0], "policy", 4)
     assert len(hits) == 4 and all(s.kind == "policy" for s, _ in hits)
     sims = [sim for _, sim in hits]
@@ -158,7 +174,7 @@ def check_against_game(trajectory: list[Transition]) -> None:
         replay.cell = replies[0] if replies else None
         obs, env_reward, done, _, info = env.step(t.action)
         assert tuple(int(v) for v in obs[:9]) == nxt and done == t.terminal
-        assert t.reward == dense_reward(board, turn, t.action)[0]
+        assert t.reward == book_reward(board, t.action)
         assert np.array_equal(t.state_vec, D.state_vector(t.state))
         assert np.array_equal(t.next_state_vec, D.state_vector(t.next_state))
         if t.reward == 2:

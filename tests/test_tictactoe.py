@@ -10,8 +10,10 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from envs.tictactoe import ENV_ID, MinimaxNoisePlayer, MinimaxPlayer, RandomPlayer, game, rules
+from envs.tictactoe import ENV_ID, MinimaxNoisePlayer, MinimaxPlayer, RandomPlayer, game
+from envs.tictactoe.sim import GRAMMAR
 from uri_core.domain import IllegalAction, InvalidState, load_domain
+from uri_core.sim.report import reading_report
 
 
 @pytest.fixture(scope="module")
@@ -174,14 +176,13 @@ def _paragraphs(domain):
     return [p.strip() for p in re.split(r"\n\s*\n", text) if p.strip() and not p.startswith("#")]
 
 
-def test_book_teaches_every_rule_and_has_paragraphs_that_teach_nothing(domain):
+def test_the_book_teaches_every_kind_and_has_paragraphs_that_teach_nothing(domain):
     paras = _paragraphs(domain)
     assert len(paras) >= 40
-    for kind in ("policy", "dynamics", "reward"):
-        taught = {n for p in paras for n in rules.taught(p, kind)}
-        assert taught == {r.name for r in rules.kind_rules(kind)}, kind
-    silent = [p for p in paras if not any(rules.taught(p, k) for k in ("policy", "dynamics", "reward"))]
-    assert any("EDSAC" in p for p in silent) and len(silent) >= 5
+    report = reading_report(GRAMMAR, paras)
+    assert all(report["statements"][k] >= 3 for k in ("policy", "dynamics", "reward")), report
+    assert report["read"] >= 30 and report["not_read"] >= 20
+    assert any("EDSAC" in s for s in reading_report(GRAMMAR, paras, examples=100)["unread_examples"])
 
 
 def test_game_helpers():

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from envs.tictactoe import rules
+from envs.tictactoe.sim import GRAMMAR
 from uri_core.domain import load_domain
 from uri_core.embed import Embedder
 from uri_core.llm.cache import ResponseCache
@@ -17,11 +17,20 @@ from uri_core.llm.gateway import Gateway
 from uri_core.llm.sim import parse_request
 from uri_core.schemas import KINDS, Knowledge, Segment, stable_id
 from uri_core.settings import Settings, UnderstandSettings
+from uri_core.sim import reader
 from uri_core.store import Store
 from uri_core.understand.aggregate import aggregate_round, piece_text, should_stop, similarity_groups
 from uri_core.understand.extract import extract_batch
 
 D = load_domain("tictactoe")
+
+
+def read_code(sentence: str, kind: str = "policy") -> str:
+    (_, code), = reader.pieces(reader.read(sentence, GRAMMAR), kind)
+    return code
+
+
+CENTRE, CORNER = read_code("Take the centre."), read_code("Take a corner.")
 MORE = "The scores are given as follows:"
 HISTORY = "In 1952 a program on the EDSAC computer in Cambridge played the game on a screen."
 SCORES = "A winning move earns +2. Blocking earns +1."
@@ -66,8 +75,7 @@ def test_extraction_accumulates_on_more_and_clears_on_none(settings: Settings) -
     assert rec.statuses == ["more", "none", "more", "knowledge", "knowledge", "knowledge"]
     assert rec.texts == [[MORE], [MORE, HISTORY],  # "none": the context is cleared
                          [MORE], [MORE, SCORES], [MORE, SCORES, NEUTRAL], [MORE, SCORES, NEUTRAL, HISTORY]]
-    names = [rules.mentioned(p.code, "reward") for p in pieces]
-    assert sorted(n for ns in names for n in ns) == ["reward_block", "reward_win"]
+    assert len(pieces) == 1 and "return 2" in pieces[0].code and "return 1" in pieces[0].code
     # each piece keeps every paragraph of the context it came from, the repeats included
     for p in pieces:
         assert p.segment_ids == [s[2].id, s[3].id, s[4].id, s[5].id]
@@ -109,10 +117,9 @@ def test_similarity_groups_take_nearest_above_tau() -> None:
 def near_duplicates() -> list[Knowledge]:
     """Twelve pieces: eight copies of one rule (titles vary), two of another, two loose ones."""
     out = []
-    for i, (name, title) in enumerate([("take_centre", f"take the centre ({i})") for i in range(8)]
-                                      + [("take_corner", "take a corner"), ("take_corner", "take an empty corner")]):
-        out.append(Knowledge(id=f"p{i:02d}", kind="policy", round=0, title=title, code=rules.rule_function(name),
-                             segment_ids=[f"s{i}"]))
+    for i, (code, title) in enumerate([(CENTRE, f"take the centre ({i})") for i in range(8)]
+                                      + [(CORNER, "take a corner"), (CORNER, "take an empty corner")]):
+        out.append(Knowledge(id=f"p{i:02d}", kind="policy", round=0, title=title, code=code, segment_ids=[f"s{i}"]))
     for i, code in enumerate(["def policy(board):\n    return 0", "def policy(board):\n    return 8"], start=10):
         out.append(Knowledge(id=f"p{i:02d}", kind="policy", round=0, title=f"loose {i}", code=code,
                              segment_ids=[f"s{i}"]))
@@ -148,7 +155,7 @@ def test_aggregation_shrinks_near_duplicates_and_stops(settings: Settings) -> No
     # no longer shrinks the set and is not kept
     assert counts == [12, 6] and rounds_run == 2
     assert store.last_round("policy") == 1
-    centre = [p for p in final if rules.mentioned(p.code) == ["take_centre"]]
+    centre = [p for p in final if p.code == CENTRE]
     assert len(centre) == 2 and all(len(p.parent_ids) == 4 for p in centre)
     assert {i for p in centre for i in p.parent_ids} == {f"p{i:02d}" for i in range(8)}
     for p in centre:
@@ -159,8 +166,8 @@ def test_aggregation_shrinks_near_duplicates_and_stops(settings: Settings) -> No
         parents = store.pieces_by_id(p.parent_ids)
         assert len(parents) == len(p.parent_ids) and all(q.round == 0 for q in parents.values())
         assert set(p.segment_ids) == {s for q in parents.values() for s in q.segment_ids}
-    assert sum(not rules.mentioned(p.code) for p in final) == 2  # the loose pieces survive unmerged
-    assert sum(rules.mentioned(p.code) == ["take_corner"] for p in final) == 2
+    assert sum(p.title.startswith("loose") for p in final) == 2  # the loose pieces survive unmerged
+    assert sum(p.code == CORNER for p in final) == 2
 
 
 @pytest.mark.parametrize(("stop_rule", "expected"), [("no_shrink", [174, 126, 114, 111]),
@@ -169,7 +176,7 @@ def test_stop_rule_setting_decides_the_last_round(settings: Settings, stop_rule:
     """64 copies of one rule merge 64 -> 16 -> 4 -> 1 beside 110 unrelated pieces; round 2 shrinks the
     set by 9.5%, which ends the public code's aggregation but not the paper's."""
     settings = settings.model_copy(update={"understand": UnderstandSettings(stop_rule=stop_rule)})
-    centre = rules.rule_function("take_centre")
+    centre = CENTRE
     pieces = [Knowledge(id=f"c{i:02d}", kind="policy", round=0, title=f"take the centre ({i})", code=centre)
               for i in range(64)]
     pieces += [Knowledge(id=f"l{i:03d}", kind="policy", round=0, title=f"loose {i}",
@@ -192,9 +199,9 @@ def test_stop_rule_setting_decides_the_last_round(settings: Settings, stop_rule:
 FLOW_OVERRIDES = {"understand": {"max_segments": None, "max_rounds": 4, "extract_batch": 4}}
 # Four batches of four paragraphs; each batch teaches one rule of each kind, so round 0 holds four
 # copies of each rule, which round 1 merges into one.
-BATCH = ["Take the centre on your first move{}.", "The players take turns and X moves first{}.",
-         "A winning move earns +2{}.", "In 1952 a program on the EDSAC computer in Cambridge played the game{}."]
-ENDINGS = ["", " in every game", " without fail", " as a rule"]
+BATCH = ["Take the centre on your first move.{}", "The players take turns and X moves first.{}",
+         "A winning move earns +2.{}", "In 1952 a program on the EDSAC computer in Cambridge played the game.{}"]
+ENDINGS = ["", " Children learn this early.", " It is an old habit.", " Good clubs teach it."]
 
 
 def knowledge_table(workspace: Path) -> list[tuple]:

@@ -127,6 +127,10 @@ class Domain(ABC):
         enough and both move distributions are known; None where it cannot be computed."""
         return None
 
+    def ablation_books(self) -> dict[str, Path]:
+        """Other books the book ablation learns from (name -> file), beside the game's book and no book."""
+        return {}
+
     # ------------------------------------------------ the offline simulator
     @abstractmethod
     def sim_responder(self) -> SimResponder: ...

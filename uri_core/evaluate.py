@@ -60,7 +60,7 @@ class PolicyPlayer(Opponent):
 
 
 def load_player(domain: Domain, spec: str, **deps: Any) -> Opponent:
-    """A built-in opponent by name (`deps` go to its factory: gateway=, knowledge=, embedder=, eps=) or a
+    """A built-in opponent by name (`deps` go to its factory: gateway=, passages=, embedder=, eps=) or a
     trained policy loaded from a path."""
     factories = domain.opponents()
     if spec in factories:

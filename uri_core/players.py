@@ -1,9 +1,10 @@
 """Appendix D: the LLM as the agent itself (D.1) and LLM-RAG (D.2), for any game.
 
-The LLM picks the move (role `agent`); with knowledge and an embedder it is LLM-RAG: the `top_k`
-pieces most similar (cosine) to the state's text go into the prompt. A move that stays illegal after
-the re-asks, or an answer that never parses, is replaced by a uniform legal move and counted in
-`fallbacks`.
+The LLM picks the move (role `agent`); with the book's passages and an embedder it is LLM-RAG: the
+`top_k` paragraphs of the book most similar (cosine) to the state's text go into the prompt as they are,
+and the model reads them at decision time (no understanding stage, no pseudocode). A move that stays
+illegal after the re-asks, or an answer that never parses, is replaced by a uniform legal move and
+counted in `fallbacks`.
 """
 
 from __future__ import annotations
@@ -21,35 +22,34 @@ from uri_core.schemas import AgentAnswer
 if TYPE_CHECKING:
     from uri_core.embed import Embedder
     from uri_core.llm.gateway import Gateway
-    from uri_core.schemas import Knowledge
 
 
 class LLMAgentPlayer(Opponent):
-    def __init__(self, gateway: Gateway, domain: Domain, knowledge: list[Knowledge] | None = None,
+    def __init__(self, gateway: Gateway, domain: Domain, passages: list[str] | None = None,
                  embedder: Embedder | None = None, top_k: int = 3, stage: str = "evaluate") -> None:
-        if knowledge is not None and embedder is None:
-            raise ValueError("llm-rag needs an embedder to rank the knowledge")
+        if passages is not None and embedder is None:
+            raise ValueError("llm-rag needs an embedder to rank the book's passages")
         self.gateway, self.domain, self.stage, self.top_k = gateway, domain, stage, top_k
-        self.knowledge = list(knowledge) if knowledge is not None else None
+        self.passages = [p for p in passages if p.strip()] if passages is not None else None
         self.embedder = embedder
-        self.name = "llm-rag" if knowledge is not None else "llm-agent"
+        self.name = "llm-rag" if passages is not None else "llm-agent"
         self.fallbacks = 0
         self._vectors: np.ndarray | None = None
 
     def retrieve(self, state_text: str) -> list[dict[str, str]]:
-        if not self.knowledge:
+        if not self.passages:
             return []
         assert self.embedder is not None
         if self._vectors is None:
-            self._vectors = self.embedder.embed([f"{k.title}\n{k.code}" for k in self.knowledge])
+            self._vectors = self.embedder.embed(self.passages)
         query = self.embedder.embed([state_text])[0]
         order = np.argsort(-(self._vectors @ query), kind="stable")[: self.top_k]
-        return [{"title": self.knowledge[i].title, "code": self.knowledge[i].code} for i in order]
+        return [{"text": self.passages[i]} for i in order]
 
     def act(self, state: dict[str, Any], rng: np.random.Generator) -> int:
         legal = self.domain.legal_actions(state)
         text = self.domain.state_text(state)
-        knowledge = self.retrieve(text) if self.knowledge is not None else None
+        knowledge = self.retrieve(text) if self.passages is not None else None
         messages = prompts.build("agent", self.domain.sim_info, observation=text, state_json=state,
                                  legal_actions=legal, knowledge=knowledge)
 

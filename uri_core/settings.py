@@ -78,6 +78,10 @@ class UnderstandSettings(BaseModel):
 
 
 class RehearseSettings(BaseModel):
+    check_dynamics: bool = Field(default=True, description="the game checks every imagined next state and re-asks "
+                                 "a wrong one; off, the model's state is kept (flagged state_valid) and used")
+    use_knowledge: bool = Field(default=True, description="off: rollouts retrieve no knowledge (the no-book "
+                                "ablation); the roles then act on their prompts alone")
     n_scope: int = 5
     n_ret: int = 15
     retrieval: Literal["scope", "vector"] = "scope"

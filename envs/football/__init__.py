@@ -128,9 +128,9 @@ class FootballDomain(Domain):
             from uri_core.players import LLMAgentPlayer
             return LLMAgentPlayer(gateway, self)
 
-        def llm_rag(gateway: Any, knowledge: Any, embedder: Any, **_: Any):
+        def llm_rag(gateway: Any, passages: Any, embedder: Any, **_: Any):
             from uri_core.players import LLMAgentPlayer
-            return LLMAgentPlayer(gateway, self, knowledge=knowledge, embedder=embedder)
+            return LLMAgentPlayer(gateway, self, passages=list(passages), embedder=embedder)
 
         return {"random": lambda **_: RandomPlayer(), "rule-based": lambda **_: RuleBasedAI(),
                 "rule-based-zones": lambda **_: ZoneRuleBasedAI(), "llm-agent": llm_agent, "llm-rag": llm_rag}

@@ -23,7 +23,7 @@ BASELINES = ("random", "rule-based")
 
 
 def load_football_player(spec: str, **deps: Any) -> Opponent:
-    """A baseline of FootballDomain.players() by name (`deps`: gateway=, knowledge=, embedder= for the LLM
+    """A baseline of FootballDomain.players() by name (`deps`: gateway=, passages=, embedder= for the LLM
     ones) or a trained policy from its path."""
     from envs.football import FootballDomain
     from uri_core.evaluate import load_player

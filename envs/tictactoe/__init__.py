@@ -35,6 +35,11 @@ class TicTacToeDomain(Domain):
     def book_path(self) -> Path:
         return _HERE / "book" / "tictactoe.md"
 
+    def ablation_books(self) -> dict[str, Path]:
+        folder = _HERE / "ablation"
+        return {"without strategy": folder / "no_strategy.md", "contrarian": folder / "contrarian.md",
+                "priorities reversed": folder / "reversed.md"}
+
     def state_text(self, state: dict[str, Any]) -> str:
         board, turn = self._parse(state)
         mark = "X" if turn == game.X else "O"
@@ -127,11 +132,10 @@ class TicTacToeDomain(Domain):
                 raise ValueError("llm-agent needs a gateway")
             return LLMAgentPlayer(gateway, self)
 
-        def llm_rag(gateway: Any = None, knowledge: Any = None, embedder: Any = None, **_: Any) -> Opponent:
-            if gateway is None or knowledge is None or embedder is None:
-                raise ValueError("llm-rag needs a gateway, a list of Knowledge records and an embedder")
-            return LLMAgentPlayer(gateway, self, knowledge=[k for k in knowledge if k.kind == "policy"],
-                                  embedder=embedder)
+        def llm_rag(gateway: Any = None, passages: Any = None, embedder: Any = None, **_: Any) -> Opponent:
+            if gateway is None or passages is None or embedder is None:
+                raise ValueError("llm-rag needs a gateway, the book's passages and an embedder")
+            return LLMAgentPlayer(gateway, self, passages=list(passages), embedder=embedder)
 
         return {"random": lambda **_: RandomPlayer(), "minimax": lambda **_: MinimaxPlayer(),
                 "minimax-noise": lambda eps=0.3, **_: MinimaxNoisePlayer(eps),

@@ -5,12 +5,8 @@ from __future__ import annotations
 import functools
 from typing import Any
 
-EMPTY, X, O = 0, 1, 2  # noqa: E741 (the game names its marks X and O)
-LINES: tuple[tuple[int, int, int], ...] = (
-    (0, 1, 2), (3, 4, 5), (6, 7, 8), (0, 3, 6), (1, 4, 7), (2, 5, 8), (0, 4, 8), (2, 4, 6))
-CENTRE = 4
-CORNERS = (0, 2, 6, 8)
-EDGES = (1, 3, 5, 7)
+from envs.tictactoe.primitives import CENTRE, CORNERS, EDGES, EMPTY, LINES, O, X  # noqa: F401 (re-exported)
+
 OPPOSITE = {0: 8, 2: 6, 6: 2, 8: 0}
 Board = tuple[int, ...]
 

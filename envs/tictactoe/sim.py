@@ -1,38 +1,124 @@
-"""The simulated LLM for Tic-Tac-Toe: every role answered from the prompt's tagged sections only.
+"""The simulated LLM for Tic-Tac-Toe: a reader and an interpreter, and nothing more.
 
-Understanding reads the book text it is given (phrase detection, see rules.py); rehearsing follows
-only the rules present in the knowledge it is handed; dynamics and reward follow the true rules with
-the configured error rates. Every random choice draws from the request's `rng`.
+Every role answers from its prompt's sections only. Extraction reads the book text with the reader
+(envs/tictactoe/reading.py); every other role runs the pseudocode it is handed over the perception
+primitives (envs/tictactoe/primitives.py). Of the game it knows only those primitives and the mechanics
+its sim_info states: a move puts the mover's mark in an empty cell, then the other player replies in an
+empty cell, and nobody can move on a full board. Which reply the opponent makes, when the game ends and what
+a move is worth come from the knowledge alone. Every random choice draws from the request's `rng`.
 """
 
 from __future__ import annotations
 
-import json
 import random
 import re
+from dataclasses import dataclass
 from typing import Any
 
-from envs.tictactoe import game, rules
+from envs.tictactoe import primitives as P
+from envs.tictactoe.reading import TicTacToeGrammar
 from uri_core.llm.sim import SimRequest
 from uri_core.settings import SimSettings
+from uri_core.sim import reader
+from uri_core.sim.describe import describe
+from uri_core.sim.pseudocode import Interpreter
+from uri_core.sim.rules import (
+    Effects,
+    bind_composers,
+    choose,
+    compose,
+    expand,
+    first_value,
+    knowledge_codes,
+    merge,
+    rng_choice,
+    runnable,
+)
 
 _CONTINUES = re.compile(r"(:|as follows\.?|the following\.?)\s*$", re.IGNORECASE)
+GRAMMAR = TicTacToeGrammar()
+
+# code -> words, for the scope role (envs/tictactoe/primitives.py names the same things)
+GLOSSARY: tuple[tuple[str, str], ...] = (
+    (r"len\(winning_cells\(place\((\w+), c, opponent\(player\)\), opponent\(player\)\)\) >= 2",
+     "the opponent could make two threats at once there (a fork)"),
+    (r"len\(winning_cells\(place\((\w+), c, player\), player\)\) >= 2",
+     "the mover could make two threats at once there (a fork)"),
+    (r"winning_cells\((\w+), opponent\(player\)\)", "the cells completing the opponent's two in a line"),
+    (r"winning_cells\((\w+), player\)", "the cells completing the mover's two in a line"),
+    (r"len\(empty_cells\(\w+\)\) == 9", "the board is empty (first move)"),
+    (r"\[c for c in \[CENTRE\] if \w+\[c\] == EMPTY\]", "the centre (cell 4) if empty"),
+    (r"\[c for c in CORNERS if \w+\[c\] == EMPTY\]", "the empty corners (cells 0, 2, 6, 8)"),
+    (r"\[c for c in EDGES if \w+\[c\] == EMPTY\]", "the empty edges (cells 1, 3, 5, 7)"),
+    (r"any\(\w+\[c\] == opponent\(player\) for c in \[CENTRE\]\)", "the opponent holds the centre"),
+    (r"any\(\w+\[c\] == opponent\(player\) for c in CORNERS\)", "the opponent holds a corner"),
+    (r"opponent\(player\)", "the opponent"), (r"\bplayer == X\b", "X is to move"), (r"\bplayer == O\b", "O is to move"),
+    (r"\bplayer\b", "the mover"), (r"empty_cells\((\w+)\)", "the empty cells"), (r"\bavoid\b", "never play"),
+    (r"reply\(choice\((.*)\)\)", r"the opponent replies in one of \1"), (r"choice\((.*)\)", r"play one of \1"),
+    (r"\breply\b", "the opponent replies in"), (r"game_over\(None\)", "a draw"),
+    (r"game_over\(([^)]*)\)", r"the game ends, won by \1"), (r"has_line\((\w+), ([^)]*)\)", r"\2 has three in a line"),
+    (r"place\(board, action, the mover\)", "the board after the move"),
+)
 
 
-def _state(request: SimRequest, tag: str = "state_json") -> tuple[game.Board, int]:
+@dataclass(frozen=True)
+class Reply:
+    """The opponent's imagined reply, as a dynamics rule returns it."""
+
+    cell: int
+
+
+@dataclass(frozen=True)
+class GameOver:
+    """The end of the game, as a dynamics rule returns it; winner None for a draw."""
+
+    winner: int | None
+
+
+def _state(request: SimRequest, tag: str = "state_json") -> tuple[list[int], int]:
     raw = request.json(tag)
-    if raw is None:
-        raise ValueError(f"the {request.role} prompt has no <{tag}> section")
-    return game.parse_state(raw)
+    if not isinstance(raw, dict) or not isinstance(raw.get("board"), list) or len(raw["board"]) != 9 \
+            or raw.get("player_turn") not in (1, 2):
+        raise ValueError(f"the {request.role} prompt has no valid <{tag}> section (board of 9 cells, player_turn 1|2)")
+    return [int(v) for v in raw["board"]], int(raw["player_turn"])
 
 
+def _action(request: SimRequest) -> int:
+    found = re.search(r"-?\d+", request.sections.get("action", ""))
+    if found is None:
+        raise ValueError(f"the {request.role} prompt has no <action> section")
+    return int(found.group())
 
-def _illegal(board: game.Board, rng: random.Random) -> int:
-    taken = [i for i, v in enumerate(board) if v != game.EMPTY]
+
+def _illegal(board: list[int], rng: random.Random) -> int:
+    taken = [i for i, v in enumerate(board) if v != P.EMPTY]
     return rng.choice(taken) if taken else 9
 
 
+def interpreter(rng: random.Random, effects: Effects) -> Interpreter:
+    table = bind_composers(P.table())
+    table.update(choice=rng_choice(rng), avoid=effects.avoid, reply=Reply, game_over=GameOver)
+    return Interpreter(table)
+
+
+def policy_move(codes: list[str], board: list[int], turn: int, legal: list[int], rng: random.Random,
+                main: str = "policy") -> tuple[int, str]:
+    """The move the knowledge gives (the first allowed proposal no rule avoids), else a uniform move among
+    the legal ones it does not avoid; and a sentence saying which."""
+    effects = Effects()
+    interp = interpreter(rng, effects)
+    rules = expand(runnable(codes, interp, main), (board, turn), main)
+    move = choose(rules, (board, turn), effects, allowed=lambda v: isinstance(v, int) and v in legal)
+    if move is not None:
+        return move, f"The knowledge plays {move}."
+    free = [c for c in legal if c not in effects.avoided] or list(legal)
+    said = f", avoiding {sorted(set(effects.avoided) & set(legal))}" if effects.avoided else ""
+    return rng.choice(free), f"No rule of the knowledge proposes a move here; any legal cell{said}."
+
+
 class TicTacToeResponder:
+    grammar = GRAMMAR
+
     def respond(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         handler = getattr(self, f"_{request.role}", None)
         if handler is None:
@@ -49,153 +135,133 @@ class TicTacToeResponder:
         if last and _CONTINUES.search(last[-1].strip()):
             return {"status": "more", "thought": "The text announces an explanation it does not yet give.",
                     "snippets": []}
-        names = rules.taught(text, kind)
-        if not names:
-            return {"status": "none", "thought": f"The text teaches nothing about the {kind} of the game.",
-                    "snippets": []}
-        snippets = [{"title": rules.BY_NAME[n].title, "code": rules.rule_function(n)} for n in names]
-        return {"status": "knowledge", "thought": f"The text teaches: {', '.join(names)}.", "snippets": snippets}
+        reading = reader.read(text, GRAMMAR)
+        snippets = [{"title": title, "code": code} for title, code in reader.pieces(reading, kind)]
+        said = f"I read {len(reading.read)} of {len(reading.sentences)} sentences"
+        if not snippets:
+            return {"status": "none", "thought": f"{said}; none teaches the {kind} of the game.", "snippets": []}
+        return {"status": "knowledge", "thought": f"{said}; {len(snippets)} paragraph(s) teach the {kind}.",
+                "snippets": snippets}
 
     def _aggregate(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
-        kind = request.sections.get("knowledge_type", "").strip() or None
+        kind = request.sections.get("knowledge_type", "").strip() or "policy"
         pieces = request.json("pieces", [])
-        groups: list[list[str]] = []      # rule names, merged where pieces overlap
-        loose: list[dict[str, str]] = []  # pieces that name no rule, kept once each
-        for piece in pieces:
-            names = rules.mentioned(str(piece.get("code", "")), kind)
-            if not names:
-                if all(p["code"] != piece.get("code") for p in loose):
-                    loose.append({"title": str(piece.get("title", "piece")), "code": str(piece.get("code", ""))})
-                continue
-            touching = [g for g in groups if set(g) & set(names)]
-            merged = rules.by_priority([n for g in touching for n in g] + names)
-            groups = [g for g in groups if g not in touching] + [merged]
-        snippets = []
-        for names in sorted(groups, key=lambda g: rules.ORDER[g[0]]):
-            if len(names) == 1:
-                snippets.append({"title": rules.BY_NAME[names[0]].title, "code": rules.rule_function(names[0])})
-            else:
-                snippets.append({"title": "; then ".join(rules.BY_NAME[n].title for n in names),
-                                 "code": rules.compose(kind or rules.BY_NAME[names[0]].kind, names)})
-        return {"thought": f"Merged {len(pieces)} pieces into {len(snippets) + len(loose)}.",
-                "snippets": snippets + loose}
+        codes = [str(p.get("code", "")) for p in pieces]
+        title = "; ".join(dict.fromkeys(str(p.get("title", "")).strip() for p in pieces if p.get("title")))[:160]
+        merged = merge(codes, kind, title or kind)
+        if merged is None:
+            return {"thought": "None of the codes parses; I keep them as they are.",
+                    "snippets": [{"title": str(p.get("title", "")), "code": str(p.get("code", ""))} for p in pieces]}
+        return {"thought": f"Merged {len(pieces)} codes into one, each statement once.",
+                "snippets": [{"title": merged[0], "code": merged[1]}]}
 
     def _scope(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
-        pieces = request.json("pieces", [])
         scopes = []
-        for pos, piece in enumerate(pieces):
-            index = int(piece.get("index", pos))
-            names = rules.mentioned(str(piece.get("code", "")))
-            if names:
-                description = "; or ".join(rules.BY_NAME[n].scope for n in names)
-                fields = list(dict.fromkeys(f for n in names for f in rules.BY_NAME[n].fields))
-            else:
-                description = f"any board where '{piece.get('title', 'this piece')}' applies"
-                fields = ["board: any", "player_turn: 1 or 2"]
-            scopes.append({"index": index, "description": description, "fields": fields})
+        for pos, piece in enumerate(request.json("pieces", [])):
+            code = str(piece.get("code", ""))
+            said = describe(code, GLOSSARY) or f"where '{piece.get('title', 'this piece')}' applies"
+            fields = ["board: any", "player_turn: 1 (X)" if "X is to move" in said else "player_turn: 1 or 2"]
+            scopes.append({"index": int(piece.get("index", pos)), "description": said, "fields": fields})
         return {"scopes": scopes}
 
     # ------------------------------------------------------------------ rehearsing
     def _instantiate(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         kind = request.sections.get("knowledge_type", "policy").strip() or "policy"
-        board, turn = _state(request)
-        knowledge = request.json("knowledge", [])
-        names = rules.by_priority([n for k in knowledge for n in rules.mentioned(str(k.get("code", "")), kind)])
-        if kind == "policy":
-            applies = [n for n in names if rules.candidates(n, board, turn)]
-            thought = (f"Rules that apply now: {', '.join(applies)}." if applies else "No retrieved rule applies now.")
-        else:
-            thought = f"Composing the {kind} rules {', '.join(names) or '(none)'}."
-        comment = "" if names else "no tutorial knowledge was retrieved"
-        return {"thought": thought, "code": rules.compose(kind, names, comment)}
+        codes = knowledge_codes(request.sections.get("knowledge", "[]"))
+        note = "" if codes else "no tutorial knowledge was retrieved"
+        code = compose(kind, codes, note)
+        return {"thought": f"The {len(codes)} retrieved piece(s) in their order, ranked where they say so.",
+                "code": code}
 
     def _policy(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         board, turn = _state(request)
-        legal = request.json("legal_actions") or game.empty_cells(board)
-        names = rules.mentioned(request.knowledge_text(), "policy")
+        legal = request.json("legal_actions") or P.empty_cells(board)
         if request.attempt == 0 and rng.random() < sim.illegal_action_rate:
             return {"thought": "Playing the cell I like best.", "action": _illegal(board, rng)}
         if rng.random() < sim.policy_random_rate:
             return {"thought": "Trying a move of my own.", "action": rng.choice(legal)}
-        rule, moves = rules.first_applicable(names, board, turn)
-        moves = [m for m in moves if m in legal] or list(legal)
+        move, why = policy_move(knowledge_codes(request.sections.get("knowledge", "")), board, turn, legal, rng)
         fix = " Correcting the rejected move." if request.attempt else ""
-        thought = (f"The rule {rule} applies: {moves}." if rule else "No rule in the knowledge applies; any legal cell.")
-        return {"thought": thought + fix, "action": rng.choice(moves)}
+        return {"thought": why + fix, "action": move}
 
     def _agent(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
+        """LLM-as-agent: what its prompt holds, and no book; LLM-RAG: the passages retrieved for the state,
+        read at decision time."""
         board, turn = _state(request)
-        legal = request.json("legal_actions") or game.empty_cells(board)
+        legal = request.json("legal_actions") or P.empty_cells(board)
         if request.attempt == 0 and rng.random() < sim.illegal_action_rate:
             return {"thought": "This cell looks strong.", "action": _illegal(board, rng)}
-        text = request.knowledge_text()
-        names = rules.mentioned(text, "policy") or rules.taught(text, "policy")
-        if names and rng.random() < 0.5:
-            rule, moves = rules.first_applicable(names, board, turn)
-            moves = [m for m in moves if m in legal] or list(legal)
-            return {"thought": f"Following the knowledge ({rule}).", "action": rng.choice(moves)}
-        return {"thought": "Picking an open cell.", "action": rng.choice(legal)}
+        codes: list[str] = []
+        for item in request.json("knowledge", None) or []:
+            if isinstance(item, dict) and "text" in item:
+                codes += [code for _, code in reader.pieces(reader.read(str(item["text"]), GRAMMAR), "policy")]
+            elif isinstance(item, dict):
+                codes.append(str(item.get("code", "")))
+        move, why = policy_move(codes, board, turn, legal, rng)
+        return {"thought": why, "action": move}
 
     def _dynamics(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         board, turn = _state(request)
-        action = int(json.loads(request.sections.get("action", "null")))
-        if action not in game.empty_cells(board):
+        action = _action(request)
+        if action not in P.empty_cells(board):
             raise ValueError(f"dynamics was asked about an illegal action {action}")
-        opp = game.other(turn)
-        names = rules.mentioned(request.knowledge_text(), "dynamics")
+        opp = P.opponent(turn)
+        effects = Effects()
+        interp = interpreter(rng, effects)
+        rules = expand(runnable(knowledge_codes(request.sections.get("knowledge", "")), interp, "dynamics"),
+                       (board, turn, action), "dynamics")
         error = rng.choice(["cell", "reply", "turn"]) if rng.random() < sim.dynamics_error_rate else None
         cell = action
-        if error == "cell" and len(game.empty_cells(board)) > 1:
-            cell = rng.choice([c for c in game.empty_cells(board) if c != action])
-        after = game.place(board, cell, turn)
-        if game.is_over(after):
-            return {"thought": f"{'X' if turn == 1 else 'O'} plays {cell} and the game ends.",
-                    "next_state": game.make_state(after, opp), "terminal": True}
+        if error == "cell" and len(P.empty_cells(board)) > 1:
+            cell = rng.choice([c for c in P.empty_cells(board) if c != action])
+        after = P.place(board, cell, turn)
+        ends = first_value(rules, (board, turn, cell), accept=lambda v: isinstance(v, GameOver))
+        if ends is not None or not P.empty_cells(after):
+            why = "the knowledge ends the game" if ends is not None else "no empty cell is left"
+            return {"thought": f"Mark at {cell}; {why}.", "next_state": {"board": after, "player_turn": opp},
+                    "terminal": True}
         if error == "reply":
-            return {"thought": f"Placing the mark at {cell}.", "next_state": game.make_state(after, turn),
+            return {"thought": f"Placing the mark at {cell}.", "next_state": {"board": after, "player_turn": turn},
                     "terminal": False}
-        reply, how = None, "a uniform empty cell"
-        if "opponent_takes_win" in names and (wins := game.winning_cells(after, opp)):
-            reply, how = rng.choice(wins), "the opponent completes its line"
-        elif "opponent_blocks" in names and (threats := game.winning_cells(after, turn)):
-            reply, how = rng.choice(threats), "the opponent blocks"
-        if reply is None:
-            reply = rng.choice(game.empty_cells(after))
-        final = game.place(after, reply, opp)
+        empty = P.empty_cells(after)
+        chosen = choose(rules, (board, turn, cell), effects, allowed=lambda v: isinstance(v, Reply) and v.cell in empty,
+                        key=lambda v: v.cell)
+        if chosen is not None:
+            reply, how = chosen.cell, "as the knowledge says the opponent replies"
+        else:
+            reply = rng.choice([c for c in empty if c not in effects.avoided] or empty)
+            how = "any empty cell (the knowledge says nothing of this reply)"
+        final = P.place(after, reply, opp)
+        ends = first_value(rules, (after, opp, reply), accept=lambda v: isinstance(v, GameOver))
         next_turn = opp if error == "turn" else turn
-        return {"thought": f"Mark at {cell}; the reply at {reply} is {how}.",
-                "next_state": game.make_state(final, next_turn), "terminal": game.is_over(final)}
+        return {"thought": f"Mark at {cell}; the reply at {reply}, {how}.",
+                "next_state": {"board": final, "player_turn": next_turn},
+                "terminal": ends is not None or not P.empty_cells(final)}
 
     def _reward(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         board, turn = _state(request)
-        action = int(json.loads(request.sections.get("action", "null")))
-        value, why = dense_reward(board, turn, action)
+        action = _action(request)
+        try:
+            next_board, _ = _state(request, "next_state_json")
+        except ValueError:
+            next_board = P.place(board, action, turn) if 0 <= action < 9 else list(board)
+        effects = Effects()
+        interp = interpreter(rng, effects)
+        rules = expand(runnable(knowledge_codes(request.sections.get("knowledge", "")), interp, "reward"),
+                       (board, turn, action, next_board), "reward")
+        value = first_value(rules, (board, turn, action, next_board),
+                            accept=lambda v: isinstance(v, int | float) and not isinstance(v, bool))
+        why = "the reward knowledge gives" if value is not None else "no reward rule applies, so"
+        value = 0 if value is None else value
         if rng.random() < sim.reward_error_rate:
             value = rng.choice([v for v in (-2, -1, 0, 1, 2) if v != value])
-        return {"thought": why, "reward": value}
+            why = "I misjudge the move:"
+        return {"thought": f"{why} {value}.", "reward": value}
 
     # ------------------------------------------------------------------ writing a tutorial (appendix A.2)
     def _book(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         trajectories = request.json("trajectories", [])
-        return {"paragraphs": [describe(t) for t in trajectories if t.get("actions")]}
-
-
-def dense_reward(board: game.Board, turn: int, action: int) -> tuple[int, str]:
-    """The paper's dense reward of `turn` playing `action` on `board`."""
-    if action not in game.empty_cells(board):
-        raise ValueError(f"reward was asked about an illegal action {action}")
-    opp = game.other(turn)
-    after = game.place(board, action, turn)
-    if game.winner(after) == turn:
-        return 2, "The move completes a line: a winning move."
-    threats = game.winning_cells(board, opp)
-    if action in threats:
-        return 1, "The move blocks the opponent's winning cell."
-    if threats:
-        return -1, f"The opponent could win at {threats} and the move did not block it."
-    if not game.is_over(after) and game.value(after, opp) == 1 and game.value(board, turn) > -1:
-        return -2, "After this move the opponent can force a win: it leads to a loss."
-    return 0, "A neutral move."
+        return {"paragraphs": [describe_game(t) for t in trajectories if t.get("actions")]}
 
 
 _NAMES = {0: "the top-left corner", 1: "the top edge", 2: "the top-right corner", 3: "the left edge",
@@ -203,22 +269,22 @@ _NAMES = {0: "the top-left corner", 1: "the top edge", 2: "the top-right corner"
           8: "the bottom-right corner"}
 
 
-def describe(trajectory: dict[str, Any]) -> str:
-    """A tutorial paragraph about one expert game, using the phrases a reader of the book would."""
-    board: game.Board = (0,) * 9
+def describe_game(trajectory: dict[str, Any]) -> str:
+    """A tutorial paragraph about one game of the prompt, saying what each of X's moves did on the board."""
+    board = [P.EMPTY] * 9
     parts = []
     for i, action in enumerate(trajectory["actions"]):
-        player = game.X if i % 2 == 0 else game.O
-        mark = "X" if player == game.X else "O"
+        player = P.X if i % 2 == 0 else P.O
         why = ""
-        if player == game.X:
-            if action in game.winning_cells(board, game.X):
+        if player == P.X:
+            if action in P.winning_cells(board, P.X):
                 why = ", completing the line to win"
-            elif action in game.winning_cells(board, game.O):
+            elif action in P.winning_cells(board, P.O):
                 why = ", to block O's two in a row"
-            elif action in game.fork_cells(board, game.X):
+            elif len(P.winning_cells(P.place(board, action, P.X), P.X)) >= 2:
                 why = ", creating a fork with two threats at once"
-        parts.append(f"{mark} plays {_NAMES[action]} (cell {action}){why}")
-        board = game.place(board, action, player)
+        parts.append(f"{'X' if player == P.X else 'O'} plays {_NAMES[action]} (cell {action}){why}")
+        board = P.place(board, action, player)
     outcome = {"win": "X wins", "draw": "the game is a draw", "loss": "O wins"}[trajectory.get("outcome", "draw")]
     return "In this game " + "; ".join(parts) + f". In the end {outcome}."
+

@@ -54,7 +54,10 @@ class Rehearsal:
 async def instantiate(r: Rehearsal, state: dict, kind: str, seed: int | None) -> tuple[str, list[str], str]:
     """(instantiated code, ids of the pieces it came from, thought) for one (state, kind)."""
     text = r.domain.state_text(state)
-    pieces = await asyncio.to_thread(r.retriever.retrieve, text, kind)
+    if not r.settings.rehearse.use_knowledge:
+        pieces = []
+    else:
+        pieces = await asyncio.to_thread(r.retriever.retrieve, text, kind)
     messages = prompts.build("instantiate", r.domain.sim_info, kind,
                              knowledge=[{"id": p.id, "title": p.title, "code": p.code} for p in pieces],
                              observation=text, state_json=state)
@@ -136,16 +139,23 @@ async def _rollout(r: Rehearsal, trajectory_id: str, initial: dict, out: list[Tr
 
         canonical: dict = {}
         check_dynamics = _dynamics_check(d, state, action, canonical)
+        validate = s.rehearse.check_dynamics
 
         dynamics = await r.gateway.acomplete(
             stage=r.stage, role="dynamics", response_model=DynamicsAnswer,
             seed=call_seed(trajectory_id, step, "dynamics"),
             messages=prompts.build("dynamics", d.sim_info, "dynamics", knowledge=code["dynamics"], observation=text,
                                    state_json=state, action=action),
-            check=rejecting(check_dynamics))
-        state_valid = dynamics.valid
-        next_state = dict(canonical) if dynamics.valid else dynamics.value.next_state
+            check=rejecting(check_dynamics) if validate else None)
         terminal = bool(dynamics.value.terminal)
+        if validate:
+            state_valid = dynamics.valid
+            next_state = dict(canonical) if dynamics.valid else dynamics.value.next_state
+            usable = state_valid
+        else:  # the model's next state is kept as it is; the flag only records whether the game agrees
+            next_state = dynamics.value.next_state
+            state_valid = _agrees(check_dynamics, dynamics.value)
+            usable = _usable(d, next_state)
 
         reward = await r.gateway.acomplete(
             stage=r.stage, role="reward", response_model=RewardAnswer, seed=call_seed(trajectory_id, step, "reward"),
@@ -160,9 +170,26 @@ async def _rollout(r: Rehearsal, trajectory_id: str, initial: dict, out: list[Tr
                       "reward": reward.value.thought},
             knowledge_ids=knowledge_ids, models=models,
             action_valid=policy.valid, state_valid=state_valid, reward_valid=reward.valid))
-        if terminal or not state_valid:
+        if terminal or not usable:
             break
         state = next_state
+
+
+def _agrees(check, answer: DynamicsAnswer) -> bool:
+    try:
+        check(answer)
+    except DomainError:
+        return False
+    return True
+
+
+def _usable(d: Domain, state: dict) -> bool:
+    """Whether a rollout can go on from a state nobody checked: the game can read it and has moves in it."""
+    try:
+        d.state_vector(state)
+        return bool(d.legal_actions(state))
+    except (DomainError, KeyError, TypeError, ValueError, IndexError):
+        return False
 
 
 def _vector_or_zeros(d: Domain, state: dict) -> np.ndarray:

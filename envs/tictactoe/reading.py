@@ -1,0 +1,574 @@
+"""How the simulator reads Tic-Tac-Toe English: the game's words, and clauses of them as pseudocode.
+
+The lexicon is general English for the game (synonyms, plurals, spellings), never a book's phrases. The
+grammar is compositional: a verb (take, block, create, complete, leave) acts on a target (a cell group, a
+line or threat, a fork) that belongs to someone (you or the opponent), under a condition, possibly negated
+and ranked. Its output is pseudocode over the primitives of envs/tictactoe/primitives.py:
+
+- policy:   `def rule(board, player)` returns a cell to play (`return choice(cells)`) or states `avoid(cells)`;
+- dynamics: `def rule(board, player, action)` places the mover's mark (`after = place(board, action,
+  player)`) and returns `game_over(winner)` or the opponent's `reply(cell)`, or `avoid(cells)` for replies;
+- reward:   `def rule(board, player, action, next_board)` returns a number where its condition holds.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+from uri_core.sim.reader import Clause, Statement, Token
+from uri_core.sim.rules import LAST
+
+_CELL = r"(?:cell|square|space|spot|box|field|position|point)s?"
+_NUM = {0: "zero|nothing|no points?", 1: "one|a point|a single point", 2: "two", 3: "three", 4: "four",
+        5: "five", 10: "ten"}
+
+
+def _values() -> list[tuple[str, str]]:
+    """Reward values: signed numbers, number words, points, penalties ("-2", "plus two", "a penalty of 1")."""
+    verbs = r"(?:scores?|earns?|gets?|gains?|receives?|is worth|are worth|worth|yields?|gives?|is given|counts? as)"
+    out = [(rf"{verbs} (?:0|zero|nothing|no points?)|0 points|no points|no reward|(?:a )?(?:reward|score|value) of 0",
+            "VALUE:0")]
+    for n, word in _NUM.items():
+        if n == 0:
+            continue
+        neg = [rf"- ?{n}", rf"minus (?:{word})", rf"negative (?:{word})", rf"a (?:penalty|cost|loss) of -?(?:{n}|{word})",
+               rf"(?:lose|loses|losing|costs?|deduct(?:s|ed)?) (?:{word}|{n}) points?"]
+        pos = [rf"\+ ?{n}", rf"plus (?:{word})", rf"(?:{word}|{n}) (?:points?|reward)",
+               rf"a (?:reward|bonus|score|value) of \+?(?:{n}|{word})", rf"{verbs} (?:{n}|{word})"]
+        out.append(("|".join(neg), f"VALUE:-{n}"))
+        out.append(("|".join(pos), f"VALUE:{n}"))
+    return out
+
+
+LEXICON: tuple[tuple[str, str], ...] = (
+    # who
+    (r"(?:the |your |an |a |our )?(?:opponent|rival|adversary|enemy|foe|other player|other side|other team)(?:'s|s'|s)?"
+     r"|the person you are playing", "OPP"),
+    (r"beginners?|novices?|newcomers?|weaker players?|a child|children", "NOVICE"),
+    (r"yourself|themselves|himself|herself|ourselves", "REFLEXIVE"),
+    (r"they|them|their|theirs|themselves|he|him|his|she|her|hers", "THEY"),
+    (r"you|your|yours|your own|we|our|ours|us|i|me|my|mine|the mover|the player to move"
+     r"|the side to move|the player whose turn it is", "SELF"),
+    (r"x|x's|xs|crosses|cross|the crosses player", "MARK_X"),
+    (r"o|o's|os|noughts|nought|the noughts player", "MARK_O"),
+    (r"(?:a|the|each|every|either|any|neither|no) player|players|both players|whoever|anyone|nobody|no one|the winner"
+     r"|the loser|(?:both|either|each|which|neither) sides?", "PLAYER"),
+    (r"own", "OWN"),
+    # what kind of opponent
+    (r"careful|good|strong|competent|sound|sensible|alert|skilled|skilful|skillful|expert|perfect|experienced"
+     r"|decent|smart|clever|attentive|serious|capable", "CAREFUL"),
+    (r"weak|careless|random|inexperienced|casual|sloppy", "WEAK"),
+    # cells
+    (r"(?:the )?(?:diagonally )?opposite corner|the corner opposite|the far corner|the facing corner"
+     r"|the other end of the diagonal", "OPPOSITE_CORNER"),
+    (r"(?:the )?middle (?:row|column)|(?:the )?(?:top|bottom|first|last|third) (?:row|column)"
+     r"|(?:the )?(?:left|right) column", "LINE"),
+    (rf"(?:the )?middle of (?:a|an|the) (?:side|edge)|(?:the )?(?:edge|side|non-corner|middle-edge) {_CELL}"
+     rf"|(?:the )?(?:edges?|sides?)(?! of)|side middles?", "EDGE"),
+    (rf"(?:the )?(?:cent(?:re|er)|middle)(?: {_CELL})?|(?:the )?central {_CELL}|(?:cell|square|position) (?:4|four)"
+     rf"|the heart of the board", "CENTRE"),
+    (rf"(?:the )?corners?(?: {_CELL})?", "CORNER"),
+    (r"(?:cell|square|position) [0-35-8]", "CELL_NUMBER"),
+    (rf"any (?:empty |free |open |other |remaining )?{_CELL}|anywhere(?: else)?|somewhere(?: else)?|elsewhere"
+     rf"|any move|wherever (?:they|he|she|you) (?:like|likes|please|pleases)", "ANY_CELL"),
+    (rf"(?:the )?crossing {_CELL}|(?:a|the) {_CELL} where two (?:of (?:your|their|his|her|the) )?lines (?:cross|meet)"
+     rf"|where two (?:of (?:your|their|his|her|the) )?lines (?:cross|meet)|(?:the )?intersection", "CROSSING"),
+    (rf"(?:that|this|the)(?: empty| open| free)? (?:third|remaining|missing|last|open|free|vacant|only|empty) {_CELL}"
+     rf"|an?(?: empty| open| free)? third {_CELL}"
+     rf"|(?:that|this) {_CELL}|the gap|the hole|it|there", "THAT_CELL"),
+    # lines, threats, forks, wins
+    (r"forks?|forking|double threats?|double attacks?|two threats(?: at once)?|two (?:winning )?(?:threats|lines) at once"
+     r"|two ways to win|two winning (?:lines|threats|cells|moves)|two open lines", "FORK"),
+    (r"two in a (?:row|line|column|diagonal)|two (?:marks |symbols |pieces )?in (?:a|one) (?:row|line|column|diagonal)"
+     r"|open (?:two|line|row)|threats?|winning threat|two of (?:your|their|his|her|the same) (?:marks|symbols)"
+     r"|about to win|one (?:move|step|mark) (?:away )?from (?:winning|a win|victory)|set to win|poised to win"
+     r"|(?:can|could) win (?:on|with|in) (?:the|their|his|her|your) next move", "THREAT"),
+    (r"three in a (?:row|line|column|diagonal)|three of (?:your|their|his|her|the same|a kind)(?: own)?"
+     r"(?: marks| symbols)?(?: in a (?:row|line|column|diagonal|row, a column or a diagonal))?"
+     r"|(?:a )?row, (?:a )?column or (?:a )?diagonal|complete line|full line|whole line|straight line", "LINE3"),
+    (r"(?:the )?(?:lines?|rows?|columns?|diagonals?)", "LINE"),
+    (r"win(?:s|ning)?(?: (?:move|cell|square|line|spot|chance|opportunity))?|won|victory|victories|the game is yours",
+     "WIN"),
+    (r"(?:leads?|leading|led) (?:directly )?to (?:a )?(?:loss|defeat|losing)|(?:a )?losing move|loses?(?: the game)?"
+     r"|losing(?: the game)?|defeat|throws? (?:away )?the game|hands? the game|force a win|forces? a win", "LOSS"),
+    (r"draws?|drawn|a tie|tied|stalemate|cat's game|no winner|nobody wins|neither player wins|nobody has won", "DRAW"),
+    (rf"(?:the )?(?:board|grid) is full|(?:a )?full (?:board|grid)|(?:all|every one of the|all of the) (?:nine |9 )?"
+     rf"{_CELL} (?:are |is )?(?:filled|taken|occupied|full|used)|no empty {_CELL}(?: (?:left|remain|remaining))?"
+     rf"|(?:the )?(?:board|grid) (?:fills up|is filled)|fills the board|no (?:more )?{_CELL} (?:are )?left", "FULL"),
+    (r"(?:an |the |a )?(?:empty|blank|fresh|clear) (?:board|grid)|(?:the |your |a |an )?(?:first|opening) (?:move|turn)"
+     r"|(?:the )?(?:board|grid) is (?:still )?(?:empty|blank|clear)|no marks? (?:are |is )?on the (?:board|grid)"
+     r"|nobody has (?:moved|played)(?: yet)?|(?:before|when) anyone has (?:moved|played)"
+     r"|(?:the )?(?:start|beginning|outset) of (?:the |a )?game|at the start|the opening", "EMPTY_BOARD"),
+    # verbs
+    (r"complet(?:e|es|ed|ing)|finish(?:es|ed|ing)?|fill(?:s|ed|ing)?(?: in| up)?|close(?:s|d)? out|line up|get three"
+     r"|make three", "COMPLETE"),
+    (r"block(?:s|ed|ing)?|stop(?:s|ped|ping)?|den(?:y|ies|ied|ying)|prevent(?:s|ed|ing)?|thwart(?:s|ed|ing)?"
+     r"|foil(?:s|ed|ing)?|parr(?:y|ies|ied|ying)|cut(?:s|ting)? off|defend(?:s|ed|ing)? against|neutrali[sz](?:e|es|ed|ing)"
+     r"|spoil(?:s|ed|ing)?|break(?:s|ing)? up|refut(?:e|es|ed|ing)|plug(?:s|ged|ging)?"
+     r"|shut(?:s|ting)? down|head(?:s|ed|ing)? off", "BLOCK"),
+    (r"tak(?:e|es|en|ing)|took|play(?:s|ed|ing)?|plac(?:e|es|ed|ing)|put(?:s|ting)?|occup(?:y|ies|ied|ying)"
+     r"|claim(?:s|ed|ing)?|grab(?:s|bed|bing)?|seiz(?:e|es|ed|ing)|choos(?:e|es|ing)|chose|pick(?:s|ed|ing)?"
+     r"|go(?:es)? (?:for|in|into|to)|went (?:for|in|into|to)|mov(?:e|es|ed|ing) (?:in|into|to)"
+     r"|start(?:s|ed|ing)? (?:in|at|with|on|by taking)|open(?:s|ed|ing)? (?:in|at|with|on)"
+     r"|answer(?:s|ed|ing)? (?:in|at|on)|respond(?:s|ed|ing)? (?:in|at|on)|repl(?:y|ies|ied|ying) (?:in|at|on)"
+     r"|secur(?:e|es|ed|ing)|look(?:s|ed|ing)? for|aim(?:s|ed|ing)? for|go(?:es|ing)? after|prefer(?:s|red|ring)?"
+     r"|favou?r(?:s|ed|ing)?|captur(?:e|es|ed|ing)|mark(?:s|ed|ing)? (?:the|a|an)|us(?:e|es|ed|ing) (?:the|a|an)", "TAKE"),
+    (r"creat(?:e|es|ed|ing)|mak(?:e|es|ing)|made|set(?:s|ting)? up|build(?:s|ing)?|built|form(?:s|ed|ing)?"
+     r"|engineer(?:s|ed|ing)?|arrang(?:e|es|ed|ing)|prepar(?:e|es|ed|ing)|generat(?:e|es|ed|ing)|produc(?:e|es|ed|ing)"
+     r"|threaten(?:s|ed|ing)?(?: to)?|get(?:s|ting)?|got", "CREATE"),
+    (r"leav(?:e|es|ing)|left|giv(?:e|es|en|ing)|gave|allow(?:s|ed|ing)?|let(?:s|ting)?|hand(?:s|ed|ing)?"
+     r"|offer(?:s|ed|ing)?|present(?:s|ed|ing)?|permit(?:s|ted|ting)?|open(?:s|ed|ing)? up", "LEAVE"),
+    (r"hold(?:s|ing)?|held|has|have|having|own(?:s|ed|ing)|controls?|is in|are in|sits? in|already (?:has|holds|took)",
+     "HOLD"),
+    (r"(?:is|are|remains?|stays?|still) (?:empty|free|open|available|vacant|unoccupied|untaken|unclaimed)"
+     r"|empty|free|vacant|unoccupied|untaken|available", "IS_EMPTY"),
+    (r"(?:is|are|has been|have been) (?:already )?(?:taken|occupied|filled|gone|used|blocked)|already (?:taken|occupied)"
+     r"|no longer (?:free|empty|available)", "IS_TAKEN"),
+    (r"ends?|ended|ending|is over|over|finish(?:es|ed)? the game|conclude(?:s|d)?|terminates?|stops? the game", "END"),
+    (r"take turns|taking turns|alternate|alternating|in turn|turn passes|moves? first|goes? first|plays? first|starts?",
+     "TURNS"),
+    (r"repl(?:y|ies)|responses?|expect(?:s|ing)?|count on|reckon with|picture", "REPLY"),
+    (r"answer(?:s|ed|ing)?|respond(?:s|ed|ing)?(?: to)?|counter(?:s|ed|ing)?|meet(?:s|ing)?", "ANSWER"),
+    (r"neutral|quiet|ordinary|normal|any other|every other|all other|other moves?|everything else|anything else",
+     "NEUTRAL"),
+    (r"rewards?|rewarded|scores?|scored|scoring|points?|earns?|earned|worth|penalt(?:y|ies)|penali[sz]ed|punish(?:ed|es)?"
+     r"|costs?|value|valued", "REWARD"),
+    (r"(?:(?:first|second|third|fourth|fifth|next|last|own|one) )?(?:mark|marks|symbol|symbols|piece|pieces)", "MARK"),
+    *_values(),
+)
+
+_TARGETS = ("CENTRE", "CORNER", "EDGE", "OPPOSITE_CORNER", "CELL_NUMBER", "ANY_CELL", "CROSSING", "THAT_CELL",
+            "FORK", "THREAT", "LINE3", "LINE", "WIN", "LOSS")
+_VERBS = ("TAKE", "BLOCK", "CREATE", "COMPLETE", "LEAVE", "ANSWER")
+_ACTORS = ("OPP", "NOVICE", "THEY", "SELF", "MARK_X", "MARK_O", "PLAYER")
+# words that may stand between a verb's targets in a list ("the centre or a corner")
+_LIST_WORDS = {"or", "and", "a", "an", "the", "any", "empty", "free", "open", "else", "another", "one"}
+# words an instruction may start with before its verb ("always take", "then simply block")
+_LEAD_WORDS = {"always", "also", "just", "simply", "only", "please", "then", "now", "again", "still", "instead",
+               "immediately", "first", "quickly", "rather", "ever", "and", "keep", "continue", "carry", "on", "go",
+               "by", "all", "means"}
+_CELL_GROUPS = {"CENTRE": "[CENTRE]", "CORNER": "CORNERS", "EDGE": "EDGES"}
+
+
+def _fork_cells(board: str, who: str) -> str:
+    return f"[c for c in empty_cells({board}) if len(winning_cells(place({board}, c, {who}), {who})) >= 2]"
+
+
+def _leaves(board: str, mover: str, other: str, what: str) -> str:
+    """Moves of `mover` that do not end the game and after which `other` has `what` (a threat, a fork, or
+    either): what a move leaves the opponent only counts if the opponent moves again."""
+    after = f"place({board}, c, {mover})"
+    threat = f"winning_cells({after}, {other})"
+    fork = f"any(len(winning_cells(place({after}, d, {other}), {other})) >= 2 for d in empty_cells({after}))"
+    test = {"threat": threat, "fork": fork, "loss": f"{threat} or {fork}"}[what]
+    return f"[c for c in empty_cells({board}) if not has_line({after}, {mover}) and ({test})]"
+
+
+@dataclass
+class Phrase:
+    """One verb and its target, with whose target it is; `trigger` is what ANSWER answers ("a corner")."""
+
+    verb: str
+    target: str
+    owner: str            # "me", "other", "subject" (the clause's own actor), or "" when the text does not say
+    number: int | None = None
+    negated: bool = False
+    trigger: str = ""
+
+
+def _owner(tokens: list[Token], i: int) -> str:
+    """Whose target token i is: an actor just before it ("the opponent's line", "your own"), or just after it
+    ("two in a row of your own", "a line of theirs")."""
+    for tok in reversed(tokens[max(0, i - 3):i]):
+        if tok.concept in ("OPP", "NOVICE", "MARK_O"):
+            return "other"
+        if tok.concept == "THEY":
+            return "they"
+        if tok.concept in ("SELF", "MARK_X"):
+            return "me"
+        if tok.concept == "OWN":
+            return "subject"
+        if tok.concept in _VERBS or tok.concept in _TARGETS:
+            break
+    after = tokens[i + 1:i + 4]
+    if after and after[0].text in ("of", "for"):
+        for tok in after[1:]:
+            if tok.concept in ("OPP", "NOVICE"):
+                return "other"
+            if tok.concept == "THEY":
+                return "they"
+            if tok.concept == "SELF":
+                return "me"
+    return ""
+
+
+def _subject(tokens: list[Token]) -> str:
+    """Who acts: the first actor before the verb or modal ("other", "they", "player", a mark, or "me")."""
+    for tok in tokens:
+        if tok.concept in _VERBS or tok.concept in ("REPLY", "END", "SHOULD", "WILL", "HOLD"):
+            break
+        if tok.concept in ("OPP", "NOVICE"):
+            return "other"
+        if tok.concept == "THEY":
+            return "they"
+        if tok.concept in ("MARK_X", "MARK_O"):
+            return tok.concept
+        if tok.concept == "PLAYER":
+            return "player"
+        if tok.concept == "SELF":
+            return "me"
+    return "me"
+
+
+def _number(tok: Token) -> int | None:
+    digits = [int(ch) for ch in tok.text if ch.isdigit()]
+    return digits[-1] if digits else ({"four": 4}.get(tok.text.split()[-1]))
+
+
+def phrases(tokens: list[Token]) -> list[Phrase]:
+    """The verb-target pairs of a clause in order. A verb takes the target after it, and more targets only as a
+    list ("the centre or a corner"); a target before any verb goes with an implied take; a negation ("never",
+    "fail to") applies to the verb after it. A verb with no target keeps its default (blocking blocks a threat).
+    ANSWER takes what it answers, then "with" what it plays."""
+    out: list[Phrase] = []
+    verb, verb_negated, pending = "", False, False
+    taken = 0            # targets the current verb has
+    last_target = -1
+    trigger = ""
+    answers_with = any(t.text == "with" for t in tokens)
+    for i, tok in enumerate(tokens):
+        c = tok.concept
+        if c in ("NEG", "CANNOT", "BEFORE", "AFTER"):
+            if verb and not taken:  # "blocking never loses", "blocking before winning": a new predicate
+                out.append(Phrase(verb, "", "", negated=verb_negated))
+            if verb:
+                verb, taken = "", 0
+            pending = c in ("NEG", "CANNOT")
+        elif c in _VERBS:
+            if verb and not taken:
+                out.append(Phrase(verb, "", "", negated=verb_negated))
+            verb, verb_negated, pending, taken, trigger = c, pending, False, 0, ""
+        elif c in _TARGETS:
+            if c == "WIN" and i + 1 < len(tokens) and tokens[i + 1].concept in _TARGETS:
+                continue  # "winning" qualifies what follows ("a winning line")
+            if verb == "ANSWER" and answers_with and not trigger and not (i > 0 and tokens[i - 1].text == "with"):
+                trigger = c  # "answer a corner with the opposite corner"
+                continue
+            if taken and not all(t.text in _LIST_WORDS for t in tokens[last_target + 1:i]):
+                continue  # a later noun of the clause, not another target of the verb
+            number = _number(tok) if c == "CELL_NUMBER" else None
+            out.append(Phrase(verb or "TAKE", c, _owner(tokens, i), number, verb_negated if verb else pending,
+                              trigger))
+            taken, last_target = taken + 1, i
+    if verb and not taken:
+        out.append(Phrase(verb, "", "", negated=verb_negated))
+    return [p for p in out if p.target or p.verb in ("BLOCK", "COMPLETE")]
+
+
+def _name(p: Phrase, avoid: bool) -> str:
+    """A rule's function name from what it does ("block_threat", "avoid_centre"); names decide nothing."""
+    verb = {"TAKE": "take", "BLOCK": "block", "CREATE": "create", "COMPLETE": "complete", "LEAVE": "leave",
+            "ANSWER": "answer"}.get(p.verb, "play")
+    target = (p.target or "threat").lower()
+    owner = {"other": "opponent_", "they": "opponent_"}.get(p.owner, "")
+    return f"{'never_' if avoid else ''}{verb}_{owner}{target}"
+
+
+def _instruction(main: list[Token]) -> bool:
+    """Whether a clause tells the player what to do: an imperative ("take", "never block", "avoid the corners"),
+    a modal with the player as subject ("you should take", "X can take"), a passive one ("an edge should be
+    played"), or a judgement ("... is best"). A relative clause ("lines that you can complete") is none."""
+    rest = [t for t in main if t.concept not in ("SHOULD", "WHENEVER", "CANNOT") and t.text not in _LEAD_WORDS]
+    if rest and rest[0].concept == "NEG":
+        return any(t.concept in _TARGETS or t.concept in _VERBS for t in rest)
+    if rest and rest[0].concept in _VERBS:
+        # an imperative is the verb's base form: "blocking only reacts" and "takes" are not orders
+        return not re.search(r"^\w+(?:ing|s|ed)\b", rest[0].text) or rest[0].text.startswith(("pass", "press"))
+    for i, tok in enumerate(main):
+        if tok.concept in _VERBS:
+            before = main[:i]
+            if any(t.text in ("that", "which", "who", "whom", "where") for t in before):
+                return False
+            modal = next((j for j, t in enumerate(before) if t.concept in ("SHOULD", "WILL")), None)
+            if modal is None:
+                return False
+            actor = next((t.concept for t in reversed(before[:modal]) if t.concept in _ACTORS), "")
+            passive = any(t.concept in _TARGETS for t in before[:modal]) and before[modal].concept == "SHOULD"
+            return actor in ("SELF", "MARK_X", "MARK_O", "PLAYER") or not actor and passive
+    return False
+
+
+class TicTacToeGrammar:
+    lexicon = LEXICON
+
+    # ------------------------------------------------------------------ targets and conditions as code
+    @staticmethod
+    def _who(owner: str, me: str, other: str, subject: str, default: str) -> str:
+        if owner == "they":
+            return subject if subject == other else other
+        return {"me": me, "other": other, "subject": subject}.get(owner, default)
+
+    def cells(self, p: Phrase, board: str, me: str, other: str, subject: str = "", context: str = "",
+              context_kind: str = "") -> str | None:
+        """The cells a phrase aims at, as an expression, for `me` to play on `board`. `subject` is the clause's
+        actor; `context` the owner of the threat or fork its condition speaks of and `context_kind` which
+        ("threat" or "fork"), for "that cell" and "the crossing cell"."""
+        subject = subject or me
+        default = context or (other if p.verb == "BLOCK" else me)
+        who = self._who(p.owner, me, other, subject, default)
+        if p.target in _CELL_GROUPS:
+            return f"[c for c in {_CELL_GROUPS[p.target]} if {board}[c] == EMPTY]"
+        if p.target == "CELL_NUMBER" and p.number is not None:
+            return f"[c for c in [{p.number}] if {board}[c] == EMPTY]"
+        if p.target == "OPPOSITE_CORNER":
+            return f"[opposite(c) for c in CORNERS if {board}[c] == {other} and {board}[opposite(c)] == EMPTY]"
+        if p.target == "ANY_CELL":
+            return f"empty_cells({board})"
+        if p.target in ("THAT_CELL", "CROSSING") and context_kind:
+            return _fork_cells(board, who) if context_kind == "fork" else f"winning_cells({board}, {who})"
+        if p.verb == "LEAVE":
+            receiver = who if p.owner else other
+            if receiver == me:  # "a move that gives you a fork": a move that makes one
+                return self.cells(Phrase("CREATE", p.target, "me", p.number), board, me, other, subject)
+            return _leaves(board, me, receiver, {"FORK": "fork", "CROSSING": "fork", "LOSS": "loss"}.get(p.target, "threat"))
+        if p.target == "LOSS":
+            return _leaves(board, me, other, "loss")
+        if p.target in ("FORK", "CROSSING"):
+            return _fork_cells(board, who)
+        if p.verb == "CREATE" and p.target in ("THREAT", "LINE"):
+            return f"[c for c in empty_cells({board}) if winning_cells(place({board}, c, {who}), {who})]"
+        return f"winning_cells({board}, {who})"
+
+    def condition(self, tokens: list[Token], board: str, me: str, other: str) -> str | None:
+        """A guard over `board`, or None when the condition cannot be read; "True" when it adds nothing."""
+        groups: list[list[list[Token]]] = [[[]]]
+        for tok in tokens:
+            if tok.text == "or":
+                groups.append([[]])
+            elif tok.text in ("and", "nor", "but"):
+                groups[-1].append([])
+            else:
+                groups[-1][-1].append(tok)
+        alternatives = []
+        for group in groups:
+            parts = [self._predicate(part, board, me, other) for part in group if part]
+            if not parts or any(p is None for p in parts):
+                return None
+            kept = [p for p in parts if p != "True"]
+            alternatives.append(" and ".join(kept) if kept else "True")
+        if "True" in alternatives:
+            return "True"
+        return " or ".join(f"({a})" if " and " in a and len(alternatives) > 1 else a for a in alternatives)
+
+    @staticmethod
+    def context(tokens: list[Token]) -> tuple[str, str]:
+        """Whose threat or fork a condition speaks of ("other", "me" or "") and which ("threat", "fork" or "")."""
+        for i, tok in enumerate(tokens):
+            if tok.concept in ("THREAT", "FORK", "LINE", "LINE3", "WIN", "CROSSING"):
+                found = _owner(tokens, i) or _subject(tokens)
+                owner = {"they": "other", "subject": _subject(tokens)}.get(found, found)
+                return owner, "fork" if tok.concept in ("FORK", "CROSSING") else "threat"
+        return "", ""
+
+    def _predicate(self, part: list[Token], board: str, me: str, other: str) -> str | None:
+        concepts = [t.concept for t in part if t.concept]
+        if not concepts:
+            return None
+        negated = any(c in ("NEG", "CANNOT") for c in concepts)
+        actor = next((c for c in concepts if c in _ACTORS), "")
+        who = {"OPP": other, "NOVICE": other, "THEY": other, "SELF": me, "MARK_X": "X", "MARK_O": "O"}.get(actor, "")
+        target = next((c for c in concepts if c in _TARGETS or c in ("EMPTY_BOARD", "FULL")), "")
+        verbs = [c for c in concepts if c in _VERBS]
+        if not target:
+            # "when they can", "every move", "it is your turn": no condition at all
+            trivial = {"WHENEVER", "SELF", "TAKE", "SHOULD", "WILL", "PLAYER", "OPP", "THEY", "NOVICE", "CAREFUL"}
+            return "True" if set(concepts) <= trivial else None
+        if who == me and any(v in ("BLOCK", "TAKE", "ANSWER", "LEAVE") for v in verbs):
+            return None  # "when you block a fork": the learner's own action, not a state of the board
+        if target == "EMPTY_BOARD":
+            test = f"len(empty_cells({board})) == 9"
+        elif target == "FULL":
+            test = f"not empty_cells({board})"
+        elif target in _CELL_GROUPS or target == "CELL_NUMBER":
+            tok = next(t for t in part if t.concept == target)
+            group = _CELL_GROUPS.get(target) or f"[{_number(tok)}]"
+            if "IS_EMPTY" in concepts:
+                test = f"any({board}[c] == EMPTY for c in {group})"
+            elif "IS_TAKEN" in concepts and not who:
+                test = f"any({board}[c] != EMPTY for c in {group})"
+            elif who:
+                test = f"any({board}[c] == {who} for c in {group})"
+            else:
+                return None
+        elif target in ("THREAT", "WIN", "LINE", "LINE3"):
+            if not who:
+                return None
+            test = f"winning_cells({board}, {who})"
+        elif target in ("FORK", "CROSSING"):
+            if not who:
+                return None
+            test = _fork_cells(board, who)
+        elif target == "THAT_CELL" and ("IS_EMPTY" in concepts or not who):
+            return "True"  # "and the third cell is empty": already said by the threat
+        else:
+            return None
+        return f"not {test}" if negated else test
+
+    # ------------------------------------------------------------------ reading a clause
+    def read(self, clause: Clause) -> list[Statement]:
+        every = clause.condition + clause.main
+        concepts = {t.concept for t in every}
+        if any(c.startswith("VALUE:") for c in concepts):
+            return self._reward(clause)
+        if _instruction(clause.main) or clause.relative and len(phrases(clause.main)) > 1 or \
+                clause.has("EVAL_GOOD", "NEG_AFTER") and phrases(clause.main):
+            return self._policy(clause)
+        return self._dynamics(clause)
+
+    @staticmethod
+    def _statement(kind: str, clause: Clause, guard: str | None, body: list[str], head: list[str] = (),
+                   name: str = "") -> Statement:
+        lines = [*head, f"if {guard}:", *("    " + b for b in body)] if guard and guard != "True" else [*head, *body]
+        return Statement(kind, lines, clause.rank, clause.sentence, title=clause.text, name=name)
+
+    def _guard(self, clause: Clause, board: str, me: str, other: str) -> tuple[str | None, list[Token]]:
+        """The clause's guard (None: unreadable) and its condition tokens; a clause after ":" elaborates the one
+        before it and shares its condition."""
+        tokens = clause.condition
+        unless = clause.unless
+        if not tokens and clause.joined == ":" and clause.previous is not None:
+            tokens, unless = clause.previous.condition, clause.previous.unless
+        if not tokens:
+            return "True", tokens
+        read = self.condition(tokens, board, me, other)
+        if read is None:
+            return None, tokens
+        return (f"not ({read})" if unless else read), tokens
+
+    def _policy(self, clause: Clause) -> list[Statement]:
+        main = clause.main
+        cut = next((i for i, t in enumerate(main) if t.concept in ("COND", "UNLESS")), None)
+        main = main[:cut]
+        subject = _subject(main)
+        found = phrases(main)
+        if not found or subject in ("other", "they"):
+            return []
+        guard, tokens = self._guard(clause, "board", "player", "opponent(player)")
+        if guard is None:
+            if clause.rank is None:
+                return []
+            guard = "True"  # a ranked rule whose condition cannot be read applies in its rank's turn
+        owner, kind = self.context(tokens)
+        context = {"other": "opponent(player)", "me": "player"}.get(owner, "")
+        if subject in ("MARK_X", "MARK_O"):
+            mark = "X" if subject == "MARK_X" else "O"
+            guard = f"player == {mark}" if guard == "True" else f"player == {mark} and {guard}"
+        flip = clause.has("NEG_AFTER")
+        leading = clause.negated and not any(p.negated for p in found) and not flip
+        out = []
+        for p in found:
+            avoid = (p.negated or leading) != flip
+            if p.verb == "LEAVE" and not avoid and p.owner != "me":
+                continue  # "leave them a line" as advice is nothing a player does
+            cells = self.cells(p, "board", "player", "opponent(player)", context=context, context_kind=kind)
+            if cells is None:
+                continue
+            rule_guard = guard
+            if p.trigger in _CELL_GROUPS:  # "answer a corner with ...": the opponent holds one
+                held = f"any(board[c] == opponent(player) for c in {_CELL_GROUPS[p.trigger]})"
+                rule_guard = held if guard == "True" else f"{guard} and {held}"
+            body = [f"avoid({cells})"] if avoid else [f"cells = {cells}", "if cells:", "    return choice(cells)"]
+            out.append(self._statement("policy", clause, rule_guard, body, name=_name(p, avoid)))
+        for p in phrases(clause.aside):
+            cells = self.cells(p, "board", "player", "opponent(player)", context=context)
+            if cells is not None and out:
+                out.append(self._statement("policy", clause, guard, [f"avoid({cells})"], name=_name(p, True)))
+        if clause.relative == "after":
+            out.reverse()
+        return out
+
+    def _dynamics(self, clause: Clause) -> list[Statement]:
+        every = clause.condition + clause.main
+        concepts = [t.concept for t in every]
+        subject = _subject(clause.main)
+        head = ["after = place(board, action, player)"]
+        out: list[Statement] = []
+        lines_win = "LINE3" in concepts or "WIN" in concepts and "LINE" in concepts
+        if lines_win and ("WIN" in concepts or "END" in concepts) and "THREAT" not in concepts and \
+                "DRAW" not in concepts and subject not in ("other", "they"):
+            out.append(self._statement("dynamics", clause, "has_line(after, player)", ["return game_over(player)"],
+                                       head, name="line_ends_the_game"))
+        if "FULL" in concepts and ("DRAW" in concepts or "END" in concepts):
+            out.append(self._statement("dynamics", clause, "not empty_cells(after) and not has_line(after, player)",
+                                       ["return game_over(None)"], head, name="full_board_draws"))
+        if out:
+            return out
+        main = clause.main
+        cut = next((i for i, t in enumerate(main) if t.concept in ("COND", "UNLESS")), None)
+        main = main[:cut]
+        replier = subject in ("other", "they") or any(t.concept == "REPLY" for t in main)
+        if replier and any(t.concept in _VERBS for t in main):
+            guard, tokens = self._guard(clause, "after", "player", "opponent(player)")
+            if guard is None:
+                return []
+            for p in phrases(main):
+                # seen from the replier: "their own line" is its own, "your line" the learner's
+                owner = {"subject": "me", "they": "me", "other": "me", "me": "other"}.get(p.owner, "")
+                reply = Phrase(p.verb, p.target, owner, p.number, p.negated, p.trigger)
+                cells = self.cells(reply, "after", "opponent(player)", "player")
+                if cells is None:
+                    continue
+                if p.negated or clause.negated:
+                    body = [f"avoid({cells})"]
+                else:
+                    body = [f"cells = {cells}", "if cells:", "    return reply(choice(cells))"]
+                out.append(self._statement("dynamics", clause, guard, body, head,
+                                           name="reply_" + _name(p, p.negated or clause.negated)))
+            return out
+        if "TURNS" in concepts:
+            return [self._statement("dynamics", clause, None, ["next_player = opponent(player)"], name="turns_alternate")]
+        if "MARK" in concepts and "TAKE" in concepts and "IS_EMPTY" in concepts and subject == "player":
+            return [self._statement("dynamics", clause, None, head, name="a_move_places_a_mark")]
+        return []
+
+    def _reward(self, clause: Clause) -> list[Statement]:
+        words = [t for t in clause.words if not t.concept.startswith("ORDER:")]
+        concepts = [t.concept for t in words]
+        values = [i for i, t in enumerate(words) if t.concept.startswith("VALUE:")]
+        value = int(words[values[-1]].concept.split(":")[1])
+        if "NEUTRAL" in concepts:
+            return [Statement("reward", [f"PRIORITY = {LAST}", f"return {value}"], LAST, clause.sentence,
+                              title=clause.text, name="reward_any_other_move")]
+        subject, rest = words[:values[0]], words[values[-1] + 1:]
+        described = [t for t in subject if t.concept or t.text not in ("a", "an", "the", "such", "this", "that", "each",
+                                                                       "every", "and")]
+        if not described:                       # "Scores: +2 for a win"
+            test = self._move_test(rest)
+        elif all(t.concept == "THAT_CELL" or t.text in ("move", "one") for t in described) and \
+                clause.previous is not None:    # "..., and it scores -2": the move of the clause before
+            test = self._move_test(clause.previous.words)
+        else:
+            test = self._move_test(subject)
+        if test is None:
+            return []
+        return [Statement("reward", [f"if {test}:", f"    return {value}"], clause.rank, clause.sentence,
+                          title=clause.text, name=f"reward_{'minus_' if value < 0 else ''}{abs(value)}")]
+
+    def _move_test(self, tokens: list[Token]) -> str | None:
+        """What a move must be for a reward to apply, read from the words that describe it."""
+        tokens = [t for t in tokens if t.concept != "THAT_CELL"]
+        concepts = [t.concept for t in tokens]
+        for p in phrases(tokens):
+            if p.target == "LOSS":
+                return f"action in {_leaves('board', 'player', 'opponent(player)', 'loss')} or " \
+                       f"has_line(next_board, opponent(player))"
+            cells = self.cells(p, "board", "player", "opponent(player)")
+            if cells is None:
+                continue
+            if p.verb == "LEAVE":
+                return f"action in {cells}"
+            return f"{cells} and action not in {cells}" if p.negated else f"action in {cells}"
+        if "DRAW" in concepts:
+            return "not empty_cells(next_board) and not has_line(next_board, player)"
+        return None
