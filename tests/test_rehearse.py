@@ -222,3 +222,25 @@ def test_instantiation_is_reused_for_the_configured_number_of_steps(workspace: P
     calls = rehearse_usage(r, "instantiate")["calls"]
     assert calls == len(KINDS) * ((len(out) + 1) // 2)
     assert rehearse_usage(r, "policy")["calls"] == len(out)
+
+
+def test_no_book_rollouts_use_no_knowledge(workspace: Path) -> None:
+    r = make(workspace, rehearse=RehearseSettings(use_knowledge=False))
+    out = r.gateway.run(rollout_batch(r, trajectory_ids("tictactoe", 0, 12), D.initial_states(12, 0)))
+    assert out and all(t.knowledge_ids == [] for t in out)
+    assert len({t.action for t in out if t.step == 0}) > 3     # no book: no opening preference
+    assert {t.reward for t in out} == {0.0}                    # and no reward knowledge
+
+
+def test_unchecked_dynamics_keep_the_models_state_and_go_on(workspace: Path) -> None:
+    wrong = EXACT.model_copy(update={"dynamics_error_rate": 1.0})
+    checked = make(workspace, sim=wrong)
+    first = checked.gateway.run(rollout(checked, "t-checked", D.initial_states(1, 0)[0]))
+    assert len(first) == 1 and not first[0].state_valid       # re-asked, still wrong: the trajectory ends
+    assert rehearse_usage(checked, "dynamics")["reasks"] == 2
+    unchecked = make(workspace.parent / "ws-unchecked", sim=wrong,
+                     rehearse=RehearseSettings(check_dynamics=False))
+    out = unchecked.gateway.run(rollout(unchecked, "t-unchecked", D.initial_states(1, 0)[0]))
+    assert len(out) > 1 and not out[0].state_valid              # kept as imagined, flagged, and used
+    assert all(out[i + 1].state == out[i].next_state for i in range(len(out) - 1))
+    assert rehearse_usage(unchecked, "dynamics")["reasks"] == 0

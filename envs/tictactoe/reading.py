@@ -35,7 +35,8 @@ def _values() -> list[tuple[str, str]]:
         neg = [rf"- ?{n}", rf"minus (?:{word})", rf"negative (?:{word})", rf"a (?:penalty|cost|loss) of -?(?:{n}|{word})",
                rf"(?:lose|loses|losing|costs?|deduct(?:s|ed)?) (?:{word}|{n}) points?"]
         pos = [rf"\+ ?{n}", rf"plus (?:{word})", rf"(?:{word}|{n}) (?:points?|reward)",
-               rf"a (?:reward|bonus|score|value) of \+?(?:{n}|{word})", rf"{verbs} (?:{n}|{word})"]
+               rf"a (?:reward|bonus|score|value) of \+?(?:{n}|{word})",
+               rf"{verbs} (?:{n}|{word})(?! in (?:a|one)\b| of (?:your|their|his|her|the|a)\b| marks?\b)"]
         out.append(("|".join(neg), f"VALUE:-{n}"))
         out.append(("|".join(pos), f"VALUE:{n}"))
     return out
@@ -52,7 +53,8 @@ LEXICON: tuple[tuple[str, str], ...] = (
      r"|the side to move|the player whose turn it is", "SELF"),
     (r"x|x's|xs|crosses|cross|the crosses player", "MARK_X"),
     (r"o|o's|os|noughts|nought|the noughts player", "MARK_O"),
-    (r"(?:a|the|each|every|either|any|neither|no) player|players|both players|whoever|anyone|nobody|no one|the winner"
+    (r"(?:a|the|each|every|either|any|neither|no)(?: good| strong| wise| careful| smart| sensible| skilled| expert)?"
+     r" player|players|both players|whoever|anyone|anybody|someone|somebody|nobody|no one|the winner"
      r"|the loser|(?:both|either|each|which|neither) sides?", "PLAYER"),
     (r"own", "OWN"),
     # what kind of opponent
@@ -237,6 +239,7 @@ def phrases(tokens: list[Token]) -> list[Phrase]:
     last_target = -1
     trigger = ""
     answers_with = any(t.text == "with" for t in tokens)
+    leave_to = ""        # "let your rival set up a fork": the rival gets what the next verb makes
     for i, tok in enumerate(tokens):
         c = tok.concept
         if c in ("NEG", "CANNOT", "BEFORE", "AFTER"):
@@ -244,11 +247,17 @@ def phrases(tokens: list[Token]) -> list[Phrase]:
                 out.append(Phrase(verb, "", "", negated=verb_negated))
             if verb:
                 verb, taken = "", 0
-            pending = c in ("NEG", "CANNOT")
+            if c in ("NEG", "CANNOT"):
+                pending = not pending  # "do not forget to block": the two negations cancel
+        elif c in _ACTORS and verb == "LEAVE" and not taken:
+            leave_to = _owner(tokens, i + 1) or {"OPP": "other", "NOVICE": "other", "THEY": "they",
+                                                  "SELF": "me"}.get(c, "")
         elif c in _VERBS:
+            if verb == "LEAVE" and leave_to and not taken:
+                continue  # the verb of what is left to someone: the target still belongs to LEAVE
             if verb and not taken:
                 out.append(Phrase(verb, "", "", negated=verb_negated))
-            verb, verb_negated, pending, taken, trigger = c, pending, False, 0, ""
+            verb, verb_negated, pending, taken, trigger, leave_to = c, pending, False, 0, "", ""
         elif c in _TARGETS:
             if c == "WIN" and i + 1 < len(tokens) and tokens[i + 1].concept in _TARGETS:
                 continue  # "winning" qualifies what follows ("a winning line")
@@ -258,8 +267,8 @@ def phrases(tokens: list[Token]) -> list[Phrase]:
             if taken and not all(t.text in _LIST_WORDS for t in tokens[last_target + 1:i]):
                 continue  # a later noun of the clause, not another target of the verb
             number = _number(tok) if c == "CELL_NUMBER" else None
-            out.append(Phrase(verb or "TAKE", c, _owner(tokens, i), number, verb_negated if verb else pending,
-                              trigger))
+            owner = leave_to if verb == "LEAVE" and leave_to else _owner(tokens, i)
+            out.append(Phrase(verb or "TAKE", c, owner, number, verb_negated if verb else pending, trigger))
             taken, last_target = taken + 1, i
     if verb and not taken:
         out.append(Phrase(verb, "", "", negated=verb_negated))
@@ -273,6 +282,13 @@ def _name(p: Phrase, avoid: bool) -> str:
     target = (p.target or "threat").lower()
     owner = {"other": "opponent_", "they": "opponent_"}.get(p.owner, "")
     return f"{'never_' if avoid else ''}{verb}_{owner}{target}"
+
+
+def _does_what_it_says(clause: Clause) -> bool:
+    """"Whenever you can complete a line, do it": a main part that only refers back to its condition."""
+    main = [t for t in clause.main if t.concept not in ("SHOULD", "WHENEVER") and t.text not in _LEAD_WORDS]
+    return bool(clause.condition) and bool(main) and all(t.text in ("do", "so") or t.concept == "THAT_CELL"
+                                                         for t in main) and bool(phrases(clause.condition))
 
 
 def _instruction(main: list[Token]) -> bool:
@@ -327,6 +343,8 @@ class TicTacToeGrammar:
             return f"empty_cells({board})"
         if p.target in ("THAT_CELL", "CROSSING") and context_kind:
             return _fork_cells(board, who) if context_kind == "fork" else f"winning_cells({board}, {who})"
+        if p.target == "THAT_CELL":
+            return None  # "it", "that cell" with nothing said before it to point at
         if p.verb == "LEAVE":
             receiver = who if p.owner else other
             if receiver == me:  # "a move that gives you a fork": a move that makes one
@@ -421,7 +439,7 @@ class TicTacToeGrammar:
         concepts = {t.concept for t in every}
         if any(c.startswith("VALUE:") for c in concepts):
             return self._reward(clause)
-        if _instruction(clause.main) or clause.relative and len(phrases(clause.main)) > 1 or \
+        if _instruction(clause.main) or _does_what_it_says(clause) or clause.relative and len(phrases(clause.main)) > 1 or \
                 clause.has("EVAL_GOOD", "NEG_AFTER") and phrases(clause.main):
             return self._policy(clause)
         return self._dynamics(clause)
@@ -452,8 +470,16 @@ class TicTacToeGrammar:
         main = main[:cut]
         subject = _subject(main)
         found = phrases(main)
+        if _does_what_it_says(clause):
+            # "whenever you can complete a line, do it": what the condition says can be done
+            found = [Phrase(p.verb, p.target, p.owner, p.number) for p in phrases(clause.condition)]
+            clause = Clause(text=clause.text, sentence=clause.sentence, main=main, rank=clause.rank,
+                            paragraph=clause.paragraph, words=clause.words)
         if not found or subject in ("other", "they"):
             return []
+        cell = next((p.target for p in found if p.target in _CELL_GROUPS), "")
+        if cell:  # "take the centre unless it is occupied": "it" is the centre
+            clause.condition = [Token(t.text, cell) if t.concept == "THAT_CELL" else t for t in clause.condition]
         guard, tokens = self._guard(clause, "board", "player", "opponent(player)")
         if guard is None:
             if clause.rank is None:
@@ -464,11 +490,10 @@ class TicTacToeGrammar:
         if subject in ("MARK_X", "MARK_O"):
             mark = "X" if subject == "MARK_X" else "O"
             guard = f"player == {mark}" if guard == "True" else f"player == {mark} and {guard}"
-        flip = clause.has("NEG_AFTER")
-        leading = clause.negated and not any(p.negated for p in found) and not flip
-        out = []
+        flip = clause.has("NEG_AFTER")   # "... is a mistake"
+        out, preferred = [], ""
         for p in found:
-            avoid = (p.negated or leading) != flip
+            avoid = p.negated != flip
             if p.verb == "LEAVE" and not avoid and p.owner != "me":
                 continue  # "leave them a line" as advice is nothing a player does
             cells = self.cells(p, "board", "player", "opponent(player)", context=context, context_kind=kind)
@@ -479,11 +504,13 @@ class TicTacToeGrammar:
                 held = f"any(board[c] == opponent(player) for c in {_CELL_GROUPS[p.trigger]})"
                 rule_guard = held if guard == "True" else f"{guard} and {held}"
             body = [f"avoid({cells})"] if avoid else [f"cells = {cells}", "if cells:", "    return choice(cells)"]
+            preferred = preferred or ("" if avoid else cells)
             out.append(self._statement("policy", clause, rule_guard, body, name=_name(p, avoid)))
-        for p in phrases(clause.aside):
+        for p in phrases(clause.aside):   # "instead of B, do A": no B while A can be done
             cells = self.cells(p, "board", "player", "opponent(player)", context=context)
-            if cells is not None and out:
-                out.append(self._statement("policy", clause, guard, [f"avoid({cells})"], name=_name(p, True)))
+            if cells is not None and preferred:
+                aside_guard = preferred if guard == "True" else f"{guard} and {preferred}"
+                out.append(self._statement("policy", clause, aside_guard, [f"avoid({cells})"], name=_name(p, True)))
         if clause.relative == "after":
             out.reverse()
         return out

@@ -36,11 +36,14 @@ ENGLISH: tuple[tuple[str, str], ...] = (
      r"|keep(?:s|ing)? away from|shun(?:s|ning)?|resist(?:s|ing)? (?:the )?(?:urge|temptation) to"
      r"|beware of|be wary of|guard against|forget about", "NEG"),
     (r"instead of|rather than|in place of", "CONTRAST"),
+    (r"it is (?:a |an )?(?:\w+ )?(?:mistake|error|blunder|bad idea|bad|wrong|unwise|dangerous|pointless|foolish) to",
+     "NEG"),
     (r"(?:is|are|would be|was|remains?) (?:a |an |the )?(?:\w+ )?(?:mistake|error|blunder|bad idea|bad|wrong|weak"
      r"|poor(?: choice| move)?|pointless|useless|dangerous|costly|a waste)", "NEG_AFTER"),
     (r"(?:is|are|would be|remains?) (?:the |a |an )?(?:best|good|strong|right|correct|wise|ideal|sound|excellent"
-     r"|recommended|preferred|strongest|safest|safe)(?: (?:move|choice|reply|answer|idea|plan|option|cell|square))?",
-     "EVAL_GOOD"),
+     r"|recommended|preferred|strongest|safest|safe)(?: (?:move|choice|reply|answer|idea|plan|option|cell|square))?"
+     r"|the (?:best|strongest|right|correct|ideal|safest)(?: first| opening| next)? (?:move|choice|reply|answer|play)"
+     r" (?:is|are)", "EVAL_GOOD"),
     (r"take care|be careful|watch out|make certain|check whether|check that|see whether", "CAUTION"),
     (r"cannot|can not|could not|unable to|fails? to|failing to|failed to|neglect(?:s|ing)? to|miss(?:es|ing)?"
      r"|forget(?:s|ting)? to|omit(?:s|ting)? to", "CANNOT"),
