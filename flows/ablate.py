@@ -32,6 +32,8 @@ UNCHECKED = {"check_dynamics": False}
 VARIANTS: dict[str, dict[str, Any]] = {
     "uri (CIQL)": {},
     "plain CQL": {"introspect": CQL},
+    "uri (CIQL), unchecked": {"rehearse": UNCHECKED},
+    "plain CQL, unchecked": {"rehearse": UNCHECKED, "introspect": CQL},
     "uri (CIQL), errors 0.3": {"sim": NOISY},
     "plain CQL, errors 0.3": {"sim": NOISY, "introspect": CQL},
     "uri (CIQL), errors 0.3, unchecked": {"sim": NOISY, "rehearse": UNCHECKED},
