@@ -26,7 +26,7 @@ def reading_rows(domain: str) -> list[dict]:
     game = load_domain(domain)
     grammar = game.sim_responder().grammar
     rows = []
-    for name, (book, overrides) in book_variants(domain).items():
+    for name, (book, _) in book_variants(domain).items():
         if name == NO_BOOK:
             continue
         report = reading_report(grammar, [s.text for s in ingest(Path(book) if book else game.book_path())])

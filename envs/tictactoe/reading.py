@@ -127,7 +127,7 @@ LEXICON: tuple[tuple[str, str], ...] = (
      r"|empty|free|vacant|unoccupied|untaken|available", "IS_EMPTY"),
     (r"(?:is|are|has been|have been) (?:already )?(?:taken|occupied|filled|gone|used|blocked)|already (?:taken|occupied)"
      r"|no longer (?:free|empty|available)", "IS_TAKEN"),
-    (r"ends?|ended|ending|is over|over|finish(?:es|ed)? the game|conclude(?:s|d)?|terminates?|stops? the game", "END"),
+    (r"ends?|ended|ending|is over|game over|finish(?:es|ed)? the game|conclude(?:s|d)?|terminates?|stops? the game", "END"),
     (r"take turns|taking turns|alternate|alternating|in turn|turn passes|moves? first|goes? first|plays? first|starts?",
      "TURNS"),
     (r"repl(?:y|ies)|responses?|expect(?:s|ing)?|count on|reckon with|picture", "REPLY"),
@@ -250,8 +250,8 @@ def phrases(tokens: list[Token]) -> list[Phrase]:
             if c in ("NEG", "CANNOT"):
                 pending = not pending  # "do not forget to block": the two negations cancel
         elif c in _ACTORS and verb == "LEAVE" and not taken:
-            leave_to = _owner(tokens, i + 1) or {"OPP": "other", "NOVICE": "other", "THEY": "they",
-                                                  "SELF": "me"}.get(c, "")
+            leave_to = {"OPP": "other", "NOVICE": "other", "MARK_O": "other", "THEY": "they", "SELF": "me",
+                        "MARK_X": "me"}.get(c, "")
         elif c in _VERBS:
             if verb == "LEAVE" and leave_to and not taken:
                 continue  # the verb of what is left to someone: the target still belongs to LEAVE

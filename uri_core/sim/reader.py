@@ -274,9 +274,9 @@ def clause(text: str, sentence: int, lexicon: tuple[tuple[str, str], ...], previ
         leading.append(toks[0])  # "Otherwise, if ...": the order word does not hide the condition
         toks = toks[1:]
     condition, main, unless = _split_condition(toks)
-    main = [*leading, *main]
-    if main and main[0].text == "then":  # "if A, then B": "then" joins, it does not rank
+    if condition and main and main[0].text == "then":  # "if A, then B": "then" joins, it does not rank
         main = main[1:]
+    main = [*leading, *main]
     main, rank_main = _rank(main, previous_rank)
     condition, rank_condition = _rank(condition, previous_rank)
     rank = rank_main if rank_main is not None else rank_condition
