@@ -13,8 +13,9 @@ from __future__ import annotations
 import re
 from typing import Any
 
-from flows.common import settings_for, task_runner
+from flows.common import task_runner
 from flows.pipeline import pipeline_flow
+from flows.preflight import settings_for
 from flows.reports import write_json
 
 NOISY = {"dynamics_error_rate": 0.3, "reward_error_rate": 0.3}
@@ -31,15 +32,15 @@ def _slug(name: str) -> str:
 
 
 def run_ablations(domain: str, preset: str = "demo", model: str | None = None, workspace: str | None = None,
-                  ) -> list[dict[str, Any]]:
-    base = settings_for(domain, preset, model, workspace)
+                  book: str | None = None) -> list[dict[str, Any]]:
+    base = settings_for(domain, preset, model, workspace, book=book)
     rows: list[dict[str, Any]] = []
     for name, overrides in VARIANTS.items():
         ws = base.workspace if not overrides else base.workspace / "ablations" / _slug(name)
         merged = {**overrides, "llm_cache": str(base.llm_cache_path)}
         settings = settings_for(domain, preset, model, str(ws), merged)
         summary = pipeline_flow.with_options(task_runner=task_runner(settings))(domain, preset, model, str(ws),
-                                                                                None, merged)
+                                                                                book, merged)
         for r in summary["evaluation"]:
             rows.append({"variant": name, **r})
     write_json(base.workspace / "reports" / "ablations.json", rows)

@@ -1,59 +1,31 @@
-"""The `uri` command line. Every command that reports figures prints one JSON object with --json."""
+"""The `uri` command line. Every command that reports figures prints one JSON object with --json.
+
+Each command imports what it uses when it runs: `uri --help` loads typer and rich only, an exact
+evaluation the game and no LLM client, Prefect, LanceDB or torch (benchmarks/cli_startup.py).
+The stage commands are in flows.cli_stages; both modules print through flows.cli_output.
+"""
 
 from __future__ import annotations
 
-import json
-import sys
 from typing import Any
 
 import typer
-from rich.console import Console
-from rich.table import Table
+
+from flows import cli_stages
+from flows.cli_output import console, debug, emit, fail, one_line
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="uri: policy learning from tutorial books (Understanding, Rehearsing, Introspecting).")
-console = Console(stderr=True)
 
 
-def emit(obj: Any, as_json: bool, title: str = "") -> None:
-    """Print `obj` as one JSON object (--json) or as rich tables on the terminal."""
-    if as_json:
-        sys.stdout.write(json.dumps(obj, indent=2, default=str) + "\n")
-        return
-    out = Console()
-    if isinstance(obj, list) and obj and isinstance(obj[0], dict):
-        out.print(table(obj, title))
-    elif isinstance(obj, dict):
-        for key, value in obj.items():
-            if isinstance(value, list) and value and isinstance(value[0], dict):
-                out.print(table(value, key))
-            else:
-                out.print(f"[bold]{key}[/bold]: {value}")
-    else:
-        out.print(obj)
+@app.callback()
+def options(show_tracebacks: bool = typer.Option(False, "--debug", envvar="URI_DEBUG",
+                                                 help="show the traceback of an error (also URI_DEBUG=1)")) -> None:
+    debug.on = show_tracebacks
 
 
-def table(rows: list[dict[str, Any]], title: str = "") -> Table:
-    t = Table(title=title or None)
-    columns = list(dict.fromkeys(k for row in rows for k in row))
-    for col in columns:
-        t.add_column(str(col))
-    for row in rows:
-        t.add_row(*[_fmt(row.get(c)) for c in columns])
-    return t
-
-
-def _fmt(value: Any) -> str:
-    if isinstance(value, float):
-        return f"{value:.3f}"
-    return "" if value is None else str(value)
-
-
-def fail(message: str, code: int = 1) -> None:
-    from rich.markup import escape
-
-    console.print(f"[red]error:[/red] {escape(message)}", soft_wrap=True)  # one line, "[stage]" kept
-    raise typer.Exit(code)
+for command in cli_stages.COMMANDS:
+    app.command()(command)
 
 
 def _load_domain(name: str) -> Any:
@@ -281,11 +253,12 @@ def estimate_cmd(domain: str = typer.Argument(..., help="the game, e.g. tictacto
     from uri_core.estimate import Assumptions, estimate
     from uri_core.settings import load_settings, preset_for
 
+    game = _load_domain(domain)
     try:
         settings = load_settings(preset=preset_for(domain, preset), model=model)
     except ValidationError as err:
-        fail(str(err))
-    result = estimate(settings, _load_domain(domain), Assumptions(episode_steps=episode_steps))
+        fail(one_line(err))
+    result = estimate(settings, game, Assumptions(episode_steps=episode_steps))
     out = result.model_dump()
     if not as_json:
         out.pop("assumptions")
@@ -296,16 +269,9 @@ def estimate_cmd(domain: str = typer.Argument(..., help="the game, e.g. tictacto
     emit(out, as_json, f"uri estimate {domain} --preset {preset}")
 
 
-# the stage commands (understand, rehearse, run, ...) register themselves on `app`
-from flows import cli_stages  # noqa: E402,F401
-
-
 def main() -> None:
     app()
 
 
 if __name__ == "__main__":
-    # `python -m flows.cli`: the commands registered themselves on the imported module's app, not __main__'s
-    from flows.cli import main as registered_main
-
-    registered_main()
+    main()

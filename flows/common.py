@@ -1,8 +1,8 @@
-"""What every flow shares: the per-process runtime (domain, gateway, store, embedder) and task caching.
+"""What every flow shares: the per-process runtime (domain, gateway, store, embedder) and the task runner.
 
-Tasks take plain, hashable inputs (the domain's name, the Settings, records) so that Prefect's
-`INPUTS + TASK_SOURCE` cache policy can recognise a finished task in a later run; the heavy objects
-they need are rebuilt here once per process from those inputs.
+Tasks take plain inputs (the domain's name, the Settings, records) so that their cache key
+(flows.caching) can recognise a finished task in a later run; the heavy objects they need are
+rebuilt here once per process from those inputs.
 """
 
 from __future__ import annotations
@@ -15,28 +15,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from prefect.cache_policies import INPUTS, TASK_SOURCE
 from prefect.task_runners import ThreadPoolTaskRunner
 
 from uri_core.domain import Domain, load_domain
 from uri_core.embed import Embedder
 from uri_core.llm.cache import ResponseCache
 from uri_core.llm.gateway import Gateway
-from uri_core.settings import Settings, load_settings, preset_for
+from uri_core.settings import Settings
 from uri_core.store import Store
-
-TASK_RETRIES = 2
-
-
-def settings_for(domain: str, preset: str = "demo", model: str | None = None, workspace: str | None = None,
-                 overrides: dict[str, Any] | None = None) -> Settings:
-    """The settings of one run: the domain's own variant of the preset where there is one (football-demo for
-    football's demo); the workspace defaults to runs/<domain>-<preset>."""
-    overrides = dict(overrides or {})
-    if workspace is None and "home" not in overrides and "name" not in overrides \
-            and not os.environ.get("URI_HOME") and not os.environ.get("URI_NAME"):
-        overrides["name"] = f"{domain}-{preset}"
-    return load_settings(preset=preset_for(domain, preset), model=model, home=workspace, **overrides)
 
 
 def task_runner(settings: Settings) -> Any:
@@ -84,30 +70,6 @@ def runtime(domain: str, settings: Settings) -> Runtime:
         return _runtime(domain, settings.model_dump_json())
 
 
-def cached(task: Any, settings: Settings) -> Any:
-    """`task` with its results persisted in the workspace and cached on its inputs and source."""
-    root = settings.workspace / "prefect"
-    return task.with_options(
-        persist_result=True,
-        result_storage=root / "results",
-        cache_policy=(INPUTS + TASK_SOURCE).configure(key_storage=str(root / "cache-keys")),
-        retries=TASK_RETRIES,
-        retry_delay_seconds=[1, 5],
-        retry_condition_fn=worth_retrying,
-    )
-
-
-def worth_retrying(task: Any, task_run: Any, state: Any) -> bool:
-    """A task retry helps after transient trouble, never after bad credentials or a refused prompt."""
-    from uri_core.llm.context import ContextLengthError
-    from uri_core.llm.errors import MissingCredentialsError
-    from uri_core.llm.gateway import AuthenticationFailed, ContentFilterError
-
-    error = state.result(raise_on_failure=False)
-    return not isinstance(error, AuthenticationFailed | MissingCredentialsError | ContentFilterError
-                          | ContextLengthError)
-
-
 def usage_rows(rt: Runtime, stage: str | None = None) -> list[dict[str, Any]]:
     rows = rt.gateway.usage()
     return [r for r in rows if stage is None or r["stage"] == stage]
@@ -126,15 +88,3 @@ def markdown_table(rows: list[dict[str, Any]]) -> str:
     lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
     lines += ["| " + " | ".join(fmt(row.get(c, "")) for c in columns) + " |" for row in rows]
     return "\n".join(lines)
-
-
-def preflight(domain: str, settings: Settings, book: str | None = None) -> Runtime:
-    """Fail before any work: an unknown domain, a missing API key, a bad book path, an unusable workspace."""
-    from uri_core.llm.gateway import check_credentials
-    from uri_core.settings import ROLES
-    from uri_core.understand.ingest import book_files
-
-    game = load_domain(domain)
-    check_credentials(settings, domain, ROLES)
-    book_files(Path(book) if book else game.book_path())
-    return runtime(domain, settings)  # the first step that writes to the workspace

@@ -16,7 +16,9 @@ from typing import Any
 from prefect import flow, get_run_logger, task
 from prefect.artifacts import create_markdown_artifact
 
-from flows.common import Runtime, markdown_table, runtime, settings_for
+from flows.caching import worth_retrying
+from flows.common import Runtime, markdown_table, runtime
+from flows.preflight import settings_for
 from flows.reports import plot_evaluation, write_json
 from uri_core.domain import Opponent
 from uri_core.evaluate import exact_match, load_player, play_match
@@ -40,7 +42,7 @@ def behaviour_player(rt: Runtime, settings: Settings) -> BehaviourPlayer:
     return BehaviourPlayer(Rehearsal(rt.domain, rt.gateway, retriever, settings, stage="evaluate"))
 
 
-@task(task_run_name="evaluate {label} vs {opponent}", retries=1)
+@task(task_run_name="evaluate {label} vs {opponent}", retries=1, retry_condition_fn=worth_retrying)
 def match_task(domain: str, settings: Settings, label: str, policy: str, opponent: str) -> MatchResult:
     """`policy` is a checkpoint path, or 'behaviour' for the LLM policy the data came from."""
     rt = runtime(domain, settings)

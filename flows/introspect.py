@@ -13,11 +13,15 @@ import pyarrow.compute as pc
 from prefect import flow, get_run_logger, task
 from prefect.artifacts import create_markdown_artifact
 
-from flows.common import cached, markdown_table, runtime, settings_for
+from flows.caching import cached
+from flows.common import markdown_table, runtime
+from flows.preflight import settings_for
 from flows.rehearse import dataset_dir
 from flows.reports import plot_tsne, real_states, write_json
 from uri_core.rehearse.dataset import arrays, read_dataset, write_table
 from uri_core.settings import Settings
+
+INTROSPECT_USES = ("introspect", "seed")
 
 
 def dataset_fingerprint(folder: Path) -> str:
@@ -42,6 +46,7 @@ def uncertainty_task(domain: str, settings: Settings, fingerprint: str, n: int) 
 
 @task(task_run_name="train CIQL ({steps} steps)")
 def ciql_task(domain: str, settings: Settings, fingerprint: str, steps: int) -> list[str]:
+    """The checkpoints' paths relative to the workspace (a copied workspace's cached result is its own)."""
     from uri_core.introspect.ciql import penalised_rewards, train_ciql
 
     rt = runtime(domain, settings)
@@ -54,7 +59,7 @@ def ciql_task(domain: str, settings: Settings, fingerprint: str, steps: int) -> 
     out = models_dir(settings)
     paths = train_ciql(a["obs"], a["actions"], rewards, a["terminals"], a["timeouts"], rt.domain.n_actions, cfg, out,
                        settings.seed, next_obs=a["next_obs"])
-    return [str(p) for p in paths]
+    return [str(Path(p).relative_to(settings.workspace)) for p in paths]
 
 
 def trainable(table: pa.Table, n_actions: int) -> pa.Table:
@@ -75,6 +80,7 @@ def run_introspect(domain: str, settings: Settings) -> dict[str, Any]:
     started = time.perf_counter()
     folder = dataset_dir(settings)
     rt = runtime(domain, settings)
+    cfg = settings.introspect
     full = read_dataset(folder)
     table = trainable(full, rt.domain.n_actions)
     if table.num_rows < full.num_rows:
@@ -83,7 +89,8 @@ def run_introspect(domain: str, settings: Settings) -> dict[str, Any]:
     if table.num_rows == 0:
         raise RuntimeError(f"no trainable transitions in {folder}: every imagined action was out of range")
     fingerprint = dataset_fingerprint(folder)
-    r_t, r_r = cached(uncertainty_task, settings)(domain, settings, fingerprint, table.num_rows)
+    r_t, r_r = cached(uncertainty_task, settings, "introspect", INTROSPECT_USES)(domain, settings, fingerprint,
+                                                                                 table.num_rows)
     scored = table.append_column("r_t", pa.array(r_t, pa.float32())).append_column("r_r", pa.array(r_r, pa.float32()))
     write_table(settings.workspace / "datasets" / "imaginary_scored.parquet", scored)
     log.info("uncertainty: R_T mean %.3f max %.3f, R_R mean %.3f max %.3f", r_t.mean(), r_t.max(), r_r.mean(), r_r.max())
@@ -91,8 +98,12 @@ def run_introspect(domain: str, settings: Settings) -> dict[str, Any]:
         states = real_states(rt.domain, rt.domain.reference_player, 1500, settings.seed)
         plot_tsne(arrays(table)["obs"], r_t + r_r, [rt.domain.state_vector(s) for s in states],
                   settings.workspace / "reports" / "states_tsne.png", settings.seed)
-    checkpoints = cached(ciql_task, settings)(domain, settings, fingerprint, settings.introspect.steps)
-    cfg = settings.introspect
+    train = cached(ciql_task, settings, "introspect", INTROSPECT_USES)
+    checkpoints = [str(settings.workspace / p) for p in train(domain, settings, fingerprint, cfg.steps)]
+    if not all(Path(p).is_file() for p in checkpoints):  # a cached result whose files were deleted
+        log.info("checkpoints missing from %s: training again", models_dir(settings))
+        checkpoints = [str(settings.workspace / p) for p in
+                       train.with_options(refresh_cache=True)(domain, settings, fingerprint, cfg.steps)]
     result = {"transitions": table.num_rows, "r_t_mean": float(r_t.mean()), "r_r_mean": float(r_r.mean()),
               "eta_t": cfg.eta_t, "eta_r": cfg.eta_r, "alpha": cfg.alpha, "steps": cfg.steps,
               "checkpoints": checkpoints, "seconds": round(time.perf_counter() - started, 2)}

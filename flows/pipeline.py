@@ -8,9 +8,10 @@ from typing import Any
 from prefect import flow, get_run_logger
 from prefect.artifacts import create_markdown_artifact
 
-from flows.common import markdown_table, runtime, settings_for, task_runner, usage_rows
+from flows.common import markdown_table, runtime, task_runner, usage_rows
 from flows.evaluate import run_evaluate
 from flows.introspect import run_introspect
+from flows.preflight import settings_for
 from flows.rehearse import run_rehearse
 from flows.reports import totals, usage_delta, write_json
 from flows.understand import run_understand
@@ -69,13 +70,13 @@ def run_pipeline(domain: str, settings: Settings, book: str | None = None) -> di
 @flow(name="pipeline", flow_run_name="{domain} pipeline ({preset})", log_prints=True)
 def pipeline_flow(domain: str, preset: str = "demo", model: str | None = None, workspace: str | None = None,
                   book: str | None = None, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
-    settings = settings_for(domain, preset, model, workspace, overrides)
+    settings = settings_for(domain, preset, model, workspace, overrides, book)
     return run_pipeline(domain, settings, book)
 
 
 def run(domain: str, preset: str = "demo", model: str | None = None, workspace: str | None = None,
         book: str | None = None, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
     """Run the pipeline flow with the task runner its settings name."""
-    settings = settings_for(domain, preset, model, workspace, overrides)
+    settings = settings_for(domain, preset, model, workspace, overrides, book)
     return pipeline_flow.with_options(task_runner=task_runner(settings))(domain, preset, model, workspace, book,
                                                                         overrides)

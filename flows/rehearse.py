@@ -8,7 +8,9 @@ from typing import Any
 from prefect import flow, get_run_logger, task
 from prefect.artifacts import create_markdown_artifact, create_progress_artifact, update_progress_artifact
 
-from flows.common import cached, markdown_table, runtime, settings_for, usage_rows
+from flows.caching import LLM_SETTINGS, cached
+from flows.common import markdown_table, runtime, usage_rows
+from flows.preflight import settings_for
 from flows.reports import usage_delta, write_json
 from uri_core.rehearse.dataset import read_dataset, write_batch
 from uri_core.rehearse.retrieve import Retriever
@@ -16,6 +18,9 @@ from uri_core.rehearse.rollout import Rehearsal, rollout_batch, trajectory_ids
 from uri_core.rehearse.scope import scope_kind, scope_text
 from uri_core.schemas import KINDS, Knowledge, Scope, Transition
 from uri_core.settings import Settings
+
+SCOPE_USES = ("rehearse", *LLM_SETTINGS)
+ROLLOUT_USES = ("rehearse", "embedding_model", *LLM_SETTINGS)
 
 
 @task(task_run_name="scope {kind} ({n} pieces)")
@@ -54,19 +59,18 @@ def run_rehearse(domain: str, settings: Settings) -> dict[str, Any]:
     if not any(knowledge.values()):
         raise RuntimeError(f"no knowledge in {rt.store.path}: run the understand stage first")
 
-    scope = cached(scope_task, settings)
-    scope_futures = {k: scope.submit(domain, settings, k, knowledge[k], len(knowledge[k])) for k in KINDS
-                     if knowledge[k]}
-    for fut in scope_futures.values():
-        scopes = fut.result()
-        rt.store.put_scopes(scopes, rt.embedder.embed([scope_text(s) for s in scopes]))
+    scope = cached(scope_task, settings, "rehearse", SCOPE_USES)
+    scope_futures = [scope.submit(domain, settings, k, knowledge[k], len(knowledge[k])) for k in KINDS
+                     if knowledge[k]]
+    scopes = [s for fut in scope_futures for s in fut.result()]
+    rt.store.replace_scopes(scopes, rt.embedder.embed([scope_text(s) for s in scopes]))
     log.info("scopes: %s", {k: len(knowledge[k]) for k in KINDS})
 
     cfg = settings.rehearse
     ids = trajectory_ids(domain, settings.seed, cfg.trajectories)
     initial = rt.domain.initial_states(cfg.trajectories, settings.seed)
     all_ids = sorted(p.id for ps in knowledge.values() for p in ps)
-    rollout = cached(rollout_task, settings)
+    rollout = cached(rollout_task, settings, "rehearse", ROLLOUT_USES)
     batches = list(range(0, cfg.trajectories, cfg.batch_size))
     futures = [rollout.submit(domain, settings, b, start, min(start + cfg.batch_size, cfg.trajectories) - 1,
                               ids[start:start + cfg.batch_size], initial[start:start + cfg.batch_size], all_ids)

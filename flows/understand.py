@@ -9,17 +9,24 @@ from typing import Any
 from prefect import flow, get_run_logger, task
 from prefect.artifacts import create_markdown_artifact
 
-from flows.common import Runtime, cached, markdown_table, runtime, settings_for, usage_rows
+from flows.caching import LLM_SETTINGS, cached
+from flows.common import Runtime, markdown_table, runtime, usage_rows
+from flows.preflight import book_path, book_record, settings_for
 from flows.reports import plot_aggregation, usage_delta, write_json
 from uri_core.schemas import KINDS, Knowledge, Segment
 from uri_core.settings import Settings
 from uri_core.understand.aggregate import aggregate_round, piece_text, should_stop
 from uri_core.understand.extract import extract_batch
 from uri_core.understand.ingest import ingest, spread
+from uri_core.workspace import claim
+
+EXTRACT_USES = ("understand", *LLM_SETTINGS)
+AGGREGATE_USES = ("understand", "embedding_model", *LLM_SETTINGS)
 
 
 @task(task_run_name="ingest {book}")
-def ingest_task(book: str, max_chars: int) -> list[Segment]:
+def ingest_task(book: str, digest: str, max_chars: int) -> list[Segment]:
+    """Cached on the book's digest, not on its path: an edited book is read again."""
     return ingest(Path(book), max_chars=max_chars)
 
 
@@ -48,14 +55,16 @@ def run_understand(domain: str, settings: Settings, book: str | None = None) -> 
     rt = runtime(domain, settings)
     started, before = time.perf_counter(), usage_rows(rt, "understand")
     cfg = settings.understand
-    book_path = str(Path(book) if book else rt.domain.book_path())
-    segments = cached(ingest_task, settings)(book_path, cfg.max_segment_chars)
-    rt.store.put_segments(segments)
+    path, record = book_path(domain, book), book_record(domain, book)
+    claim(rt.workspace, record)  # this workspace is this book's
+    segments = cached(ingest_task, settings, "ingest", exclude=("book",))(str(path), record.digest,
+                                                                           cfg.max_segment_chars)
+    rt.store.start_understanding(segments)  # nothing of the understanding before stays visible
     segments = spread(segments, cfg.max_segments)
-    log.info("%d segments from %s", len(segments), book_path)
+    log.info("%d segments from %s", len(segments), path)
 
     futures = {kind: [] for kind in KINDS}
-    extract = cached(extract_task, settings)
+    extract = cached(extract_task, settings, "understand", EXTRACT_USES)
     for kind in KINDS:
         for start in range(0, len(segments), cfg.extract_batch):
             batch = segments[start:start + cfg.extract_batch]
@@ -75,7 +84,7 @@ def run_understand(domain: str, settings: Settings, book: str | None = None) -> 
     counts = {kind: [len(current[kind])] for kind in KINDS}
     log.info("round 0: %s", {k: len(v) for k, v in current.items()})
 
-    aggregate = cached(aggregate_task, settings)
+    aggregate = cached(aggregate_task, settings, "understand", AGGREGATE_USES)
     active = [k for k in KINDS if len(current[k]) > 1]
     for round_ in range(1, cfg.max_rounds + 1):
         if not active:
@@ -109,5 +118,5 @@ def run_understand(domain: str, settings: Settings, book: str | None = None) -> 
 @flow(name="understand", flow_run_name="understand {domain}", log_prints=True)
 def understand_flow(domain: str, preset: str = "demo", model: str | None = None, workspace: str | None = None,
                     book: str | None = None, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
-    settings = settings_for(domain, preset, model, workspace, overrides)
+    settings = settings_for(domain, preset, model, workspace, overrides, book)
     return run_understand(domain, settings, book)

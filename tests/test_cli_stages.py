@@ -10,7 +10,6 @@ import pytest
 from typer.testing import CliRunner
 
 from flows.cli import app
-from uri_core.store import Store
 
 runner = CliRunner()
 
@@ -22,9 +21,9 @@ def invoke(*args: str) -> Any:
 def test_understand_with_a_missing_book_fails_before_any_work(clean_env: Path, tmp_path: Path) -> None:
     ws = tmp_path / "ws"
     result = invoke("understand", "tictactoe", "--book", str(tmp_path / "nowhere.md"), "--workspace", str(ws))
-    assert result.exit_code == 1
+    assert result.exit_code == 2
     assert "nowhere.md: no such file or folder" in result.output
-    assert Store(ws).segments() == []
+    assert not ws.exists()
 
 
 def test_knowledge_of_an_empty_workspace_says_what_to_run(clean_env: Path, tmp_path: Path) -> None:

@@ -102,7 +102,7 @@ def test_cli_evaluate_exact_json():
     assert {"policy", "opponent", "win", "draw", "loss", "net", "games", "exact"} <= set(got)
     assert got["exact"] and got["loss"] == 0.0 and got["win"] + got["draw"] == pytest.approx(1.0)
     bad = CliRunner().invoke(app, ["evaluate", "tictactoe", "--policy", "nobody", "--exact"])
-    assert bad.exit_code == 1 and "unknown player" in bad.output
+    assert bad.exit_code == 2 and "unknown player" in bad.output
 
 
 def test_cli_book_writes_a_tutorial(tmp_path, monkeypatch):

@@ -288,17 +288,33 @@ def test_quota_is_only_the_in_process_bound_without_a_server(make_gateway) -> No
     assert answer.valid
 
 
-def test_task_retries_skip_bad_credentials_but_not_transient_trouble() -> None:
+def test_task_retries_only_transient_trouble() -> None:
+    import litellm
     from prefect.states import Failed
 
-    from flows.common import worth_retrying
-    from uri_core.llm.errors import MissingCredentialsError, ProviderError
+    from flows.caching import worth_retrying
+    from uri_core.domain import IllegalAction
+    from uri_core.llm.errors import InvalidAnswerError, MissingCredentialsError, ProviderError
     from uri_core.llm.gateway import AuthenticationFailed
+    from uri_core.understand.ingest import BookError
 
     def retried(err: Exception) -> bool:
         return worth_retrying(None, None, Failed(data=err))
 
+    def raised_from(err: Exception, cause: Exception) -> Exception:
+        err.__cause__ = cause
+        return err
+
+    transient = raised_from(ProviderError("APIConnectionError from openai/x after 6 tries"),
+                            litellm.APIConnectionError(message="reset", llm_provider="openai", model="x"))
+    assert retried(transient)
+    assert retried(ConnectionResetError("reset by peer")) and retried(TimeoutError()) and retried(OSError("disk"))
+
     assert not retried(AuthenticationFailed("authentication failed for openai/x"))
     assert not retried(MissingCredentialsError("needs OPENAI_API_KEY"))
-    assert retried(ProviderError("APIConnectionError from openai/x after 6 tries"))
-    assert retried(OSError("disk hiccup"))
+    assert not retried(ProviderError("openai/x refused the request: 400"))
+    assert not retried(InvalidAnswerError("extract answer still invalid after 3 tries"))
+    assert not retried(BookError("book.md: the file is empty"))
+    assert not retried(IllegalAction("cell 4 is taken"))
+    assert not retried(ValueError("unknown opponent"))
+    assert not retried(FileNotFoundError("datasets/imaginary"))

@@ -15,7 +15,6 @@ import numpy as np
 from uri_core import prompts
 from uri_core.domain import Domain, Opponent
 from uri_core.llm.errors import InvalidAnswerError
-from uri_core.llm.gateway import AnswerRejected
 from uri_core.schemas import AgentAnswer
 
 if TYPE_CHECKING:
@@ -47,6 +46,8 @@ class LLMAgentPlayer(Opponent):
         return [{"title": self.knowledge[i].title, "code": self.knowledge[i].code} for i in order]
 
     def act(self, state: dict[str, Any], rng: np.random.Generator) -> int:
+        from uri_core.llm.gateway import AnswerRejected  # litellm only once an LLM player plays
+
         legal = self.domain.legal_actions(state)
         text = self.domain.state_text(state)
         knowledge = self.retrieve(text) if self.knowledge is not None else None

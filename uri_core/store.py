@@ -3,6 +3,11 @@
 Writes are batched upserts by id (merge_insert) under a file lock, so there is one writer at a time
 even across processes. A round of knowledge becomes visible only once its mark in `rounds` says it
 is complete: a crash mid-round leaves rows that no reader sees and that the re-run overwrites.
+An understanding replaces the one before it (`start_understanding`), and scopes are replaced with the
+knowledge they describe (`replace_scopes`): no piece, round or scope of an earlier book or an earlier
+configuration stays visible.
+
+lancedb is imported when a Store opens, so that `check_schema_version` costs the command line nothing.
 """
 
 from __future__ import annotations
@@ -14,7 +19,6 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-import lancedb
 import numpy as np
 import pyarrow as pa
 
@@ -53,8 +57,23 @@ def _quote(value: str) -> str:
     return "'" + value.replace("'", "''") + "'"
 
 
+TABLES = ("segments", "knowledge", "rounds", "scopes")
+
+
+def check_schema_version(workspace: Path) -> None:
+    """Raise WorkspaceError when the workspace's store was written by another schema version (reads only)."""
+    meta = Path(workspace) / "lancedb" / "meta.json"
+    if meta.exists():
+        found = json.loads(meta.read_text()).get("schema_version")
+        if found != SCHEMA_VERSION:
+            raise WorkspaceError(f"workspace {workspace} was written with store schema version {found}, "
+                                 f"this uri reads version {SCHEMA_VERSION}; use a new workspace")
+
+
 class Store:
     def __init__(self, workspace: Path) -> None:
+        import lancedb
+
         self.workspace = Path(workspace)
         self.path = self.workspace / "lancedb"
         try:
@@ -63,18 +82,11 @@ class Store:
             self._lock_path.touch(exist_ok=True)
         except OSError as err:
             raise WorkspaceError(f"workspace {self.workspace} is not writable: {err.strerror}") from err
-        self._check_version()
-        self.db = lancedb.connect(str(self.path))
-
-    def _check_version(self) -> None:
+        check_schema_version(self.workspace)
         meta = self.path / "meta.json"
-        if meta.exists():
-            found = json.loads(meta.read_text()).get("schema_version")
-            if found != SCHEMA_VERSION:
-                raise WorkspaceError(f"workspace {self.workspace} was written with store schema version {found}, "
-                                     f"this uri reads version {SCHEMA_VERSION}; use a new workspace")
-        else:
+        if not meta.exists():
             meta.write_text(json.dumps({"schema_version": SCHEMA_VERSION}))
+        self.db = lancedb.connect(str(self.path))
 
     @contextmanager
     def _writer(self) -> Iterator[None]:
@@ -117,6 +129,12 @@ class Store:
         return query.limit(None).to_arrow().to_pylist() if table.count_rows() else []
 
     # ------------------------------------------------------------ segments
+
+    def start_understanding(self, segments: list[Segment]) -> None:
+        """Replace the book's paragraphs, and drop every piece, round mark and scope of the understanding
+        before (another book's or another configuration's: a higher round of it would otherwise win)."""
+        self.clear(*TABLES)
+        self.put_segments(segments)
 
     def put_segments(self, segments: list[Segment]) -> None:
         self._upsert("segments", _segments_schema(), [s.model_dump() for s in segments])
@@ -209,6 +227,11 @@ class Store:
                 zip(scopes, vectors, strict=True)]
         self._upsert("scopes", _scopes_schema(int(vectors.shape[1])), rows)
 
+    def replace_scopes(self, scopes: list[Scope], vectors: np.ndarray) -> None:
+        """The scopes of the current knowledge, and no scope of a piece that is gone."""
+        self.clear("scopes")
+        self.put_scopes(scopes, vectors)
+
     def scopes(self, kind: str | None = None) -> list[Scope]:
         rows = self._rows("scopes", f"kind = {_quote(kind)}" if kind else None)
         return sorted((Scope(**{k: v for k, v in r.items() if k not in ("vector", "_distance")}) for r in rows),
@@ -239,3 +262,6 @@ class Store:
             for name in names:
                 if name in self._names():
                     self.db.drop_table(name)
+
+    def clear_all(self) -> None:
+        self.clear(*TABLES)

@@ -26,11 +26,11 @@ from pydantic import BaseModel, ValidationError
 
 from uri_core.llm.cache import ResponseCache, request_key
 from uri_core.llm.context import ContextLengthError, fit, is_context_error
+from uri_core.llm.credentials import check_credentials
 from uri_core.llm.errors import (
     FORMAT_ERROR,
     InvalidAnswerError,
     LLMError,
-    MissingCredentialsError,
     ProviderError,
 )
 from uri_core.llm.sim import PingAnswer, ping_messages
@@ -45,7 +45,6 @@ T = TypeVar("T", bound=BaseModel)
 
 TRANSIENT = (litellm.Timeout, litellm.RateLimitError, litellm.InternalServerError, litellm.ServiceUnavailableError,
              litellm.APIConnectionError, litellm.BadGatewayError)
-IN_PROCESS_PREFIXES = ("sim/", "local/")
 
 
 class AnswerRejected(ValueError):
@@ -206,26 +205,6 @@ def _retry_after(err: Exception) -> float | None:
         return float(value) if value is not None else None
     except (TypeError, ValueError):
         return None
-
-
-def check_credentials(settings: Settings, domain: str, roles: Iterable[str]) -> None:
-    """Fail when a role's model is unknown to litellm or needs an API key that is not in the environment.
-    Needs no gateway, so it runs before anything is written to the workspace."""
-    for role in roles:
-        rm = settings.role(role, domain)
-        model = rm.model or ""
-        if model.startswith(IN_PROCESS_PREFIXES) or rm.api_base:
-            continue
-        try:
-            litellm.get_llm_provider(model)
-            env = litellm.validate_environment(model=model)
-        except Exception as err:  # litellm raises for models it cannot map to a provider
-            raise ProviderError(f"unknown model {model!r} for role {role}: litellm knows no provider for it "
-                                "(use provider/model, e.g. openai/gpt-4o-mini, or sim/<domain>)", stage=role) from err
-        if not env.get("keys_in_environment", True):
-            missing = ", ".join(env.get("missing_keys", [])) or "its API key"
-            raise MissingCredentialsError(f"model {model!r} for role {role} needs {missing} in the environment",
-                                          stage=role)
 
 
 # ---------------------------------------------------------------- the gateway

@@ -1,8 +1,10 @@
-"""What a model's tokens cost, where litellm's price map knows it (offline copy, LITELLM_LOCAL_MODEL_COST_MAP)."""
+"""What a model's tokens cost, where litellm's price map knows it (offline copy, LITELLM_LOCAL_MODEL_COST_MAP).
+
+litellm is imported only for a model outside the process: `uri estimate` of a simulated run needs none.
+"""
 
 from __future__ import annotations
 
-import litellm
 from pydantic import BaseModel
 
 
@@ -18,6 +20,8 @@ def price(model: str) -> Price | None:
     """USD per prompt and per completion token; zero for the in-process models; None where unknown."""
     if model.startswith(FREE_PREFIXES):
         return Price(input_per_token=0.0, output_per_token=0.0)
+    import litellm
+
     try:
         info = litellm.get_model_info(model)
     except Exception:  # litellm raises for models it has not mapped
@@ -34,6 +38,8 @@ def count_prompt_tokens(model: str, messages: list[dict[str, str]]) -> int:
     if model.startswith("sim/"):
         from uri_core.llm.sim import count_tokens
         return sum(count_tokens(str(m.get("content", ""))) for m in messages)
+    import litellm
+
     return int(litellm.token_counter(model=model, messages=messages))
 
 
