@@ -132,12 +132,12 @@ class StageKey(CachePolicy):
 def cached(task: Any, settings: Settings, stage: str, uses: tuple[str, ...] = (),
            exclude: tuple[str, ...] = ()) -> Any:
     """`task` with its result persisted in the workspace and cached on its StageKey, retried on transient
-    trouble only."""
-    root = settings.workspace / "prefect"
+    trouble only. Each result lies with its record under prefect/results/<key>: a record kept apart (Prefect's
+    key_storage) names its result by absolute path, which breaks once the workspace is moved or copied."""
     return task.with_options(
         persist_result=True,
-        result_storage=root / "results",
-        cache_policy=StageKey(stage=stage, uses=uses, exclude=exclude, key_storage=str(root / "cache-keys")),
+        result_storage=settings.workspace / "prefect" / "results",
+        cache_policy=StageKey(stage=stage, uses=uses, exclude=exclude),
         retries=TASK_RETRIES,
         retry_delay_seconds=[1, 5],
         retry_condition_fn=worth_retrying,

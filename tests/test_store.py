@@ -95,3 +95,35 @@ def test_schema_version_and_dimension_mismatch_are_refused(tmp_path: Path) -> No
     (tmp_path / "lancedb" / "meta.json").write_text(json.dumps({"schema_version": 99}))
     with pytest.raises(WorkspaceError, match="schema version 99"):
         Store(tmp_path)
+
+
+def test_a_new_understanding_replaces_the_old_one(tmp_path: Path) -> None:
+    """Another book's pieces, rounds and scopes are gone once the next book's understanding starts, even
+    where the first book reached a higher round than the second one ever will."""
+    store = Store(tmp_path)
+    first = [Segment(id="a1", book="a.md", position=0, text="first book", source="a.md:1")]
+    store.start_understanding(first)
+    store.put_round("policy", 0, [piece("a", segments=["a1"]), piece("b", segments=["a1"])],
+                    np.stack([unit(1, 0, 0, 0), unit(0, 1, 0, 0)]))
+    store.put_round("policy", 1, [piece("ab", round_=1, parents=["a", "b"], segments=["a1"])], np.stack([unit(1, 1, 0, 0)]))
+    store.put_scopes([Scope(id="sc-ab", knowledge_id="ab", kind="policy", description="anywhere")],
+                     np.stack([unit(1, 1, 0, 0)]))
+
+    second = [Segment(id="b1", book="b.md", position=0, text="second book", source="b.md:1")]
+    store.start_understanding(second)
+    store.put_round("policy", 0, [piece("x", segments=["b1"])], np.stack([unit(0, 0, 1, 0)]))
+    assert [p.id for p in store.knowledge()] == ["x"]
+    assert [(r["kind"], r["round"]) for r in store.rounds()] == [("policy", 0)]
+    assert store.scopes() == [] and store.scope_search(unit(1, 1, 0, 0), "policy", 5) == []
+    assert [s.id for s in store.segments()] == ["b1"]
+    with pytest.raises(KeyError):
+        store.trace("ab")
+
+
+def test_scopes_are_replaced_with_the_knowledge_they_describe(tmp_path: Path) -> None:
+    store = Store(tmp_path)
+    store.replace_scopes([Scope(id="old", knowledge_id="gone", kind="policy", description="d")],
+                         np.stack([unit(1, 0, 0, 0)]))
+    store.replace_scopes([Scope(id="new", knowledge_id="x", kind="policy", description="d")],
+                         np.stack([unit(1, 0, 0, 0)]))
+    assert [s.id for s in store.scopes()] == ["new"]
