@@ -28,7 +28,7 @@ def uri(clean_env: Path, monkeypatch: pytest.MonkeyPatch, tmp_path: Path):
 
 def _one_line_error(done: tuple[int, list[str]]) -> str:
     code, lines = done
-    assert code != 0, lines
+    assert code == 2, lines  # refused as bad input
     assert len(lines) == 1, lines
     assert lines[0].startswith("error: "), lines[0]
     return lines[0]
