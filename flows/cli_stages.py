@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import logging
 import time
+import traceback
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -108,8 +109,10 @@ def _run(command: str, settings: Settings, fn: Callable[..., Any], *args: Any) -
     with _logged(settings.workspace, command) as log_path:
         try:
             return fn(*args)
-        except Exception as err:  # every failure of a run: its traceback is in the log
-            logging.getLogger("uri").error("uri %s failed", command, exc_info=err)
+        except Exception as err:  # every failure of a run: its traceback goes to the log
+            with log_path.open("a", encoding="utf-8") as log:
+                log.write(f"uri {command} failed:\n")
+                traceback.print_exception(err, file=log)
             fail(f"{one_line(err)} (log: {log_path})", FAILED)
 
 

@@ -18,7 +18,7 @@ from uri_core.settings import Settings
 from uri_core.understand.aggregate import aggregate_round, piece_text, should_stop
 from uri_core.understand.extract import extract_batch
 from uri_core.understand.ingest import ingest, spread
-from uri_core.workspace import claim
+from uri_core.workspace import check_book, claim
 
 EXTRACT_USES = ("understand", *LLM_SETTINGS)
 AGGREGATE_USES = ("understand", "embedding_model", *LLM_SETTINGS)
@@ -52,13 +52,14 @@ def _write_round(rt: Runtime, kind: str, round_: int, pieces: list[Knowledge]) -
 def run_understand(domain: str, settings: Settings, book: str | None = None) -> dict[str, Any]:
     """The stage's story; called inside a flow so that tasks, artifacts and logs reach Prefect."""
     log = get_run_logger()
-    rt = runtime(domain, settings)
-    started, before = time.perf_counter(), usage_rows(rt, "understand")
-    cfg = settings.understand
+    started, cfg = time.perf_counter(), settings.understand
     path, record = book_path(domain, book), book_record(domain, book)
-    claim(rt.workspace, record)  # this workspace is this book's
+    check_book(settings.workspace, record)  # another book's workspace is refused before anything is written
     segments = cached(ingest_task, settings, "ingest", exclude=("book",))(str(path), record.digest,
                                                                            cfg.max_segment_chars)
+    claim(settings.workspace, record)  # the book reads as paragraphs: the workspace is now its
+    rt = runtime(domain, settings)
+    before = usage_rows(rt, "understand")
     rt.store.start_understanding(segments)  # nothing of the understanding before stays visible
     segments = spread(segments, cfg.max_segments)
     log.info("%d segments from %s", len(segments), path)
