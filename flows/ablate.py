@@ -21,8 +21,9 @@ import re
 from pathlib import Path
 from typing import Any
 
-from flows.common import settings_for, task_runner
+from flows.common import task_runner
 from flows.pipeline import pipeline_flow
+from flows.preflight import settings_for
 from flows.reports import write_json
 from uri_core.domain import load_domain
 
@@ -48,15 +49,18 @@ def _slug(name: str) -> str:
 
 
 def _run_variants(domain: str, preset: str, model: str | None, workspace: str | None,
-                  variants: dict[str, tuple[str | None, dict[str, Any]]], report: str) -> list[dict[str, Any]]:
-    base = settings_for(domain, preset, model, workspace)
+                  variants: dict[str, tuple[str | None, dict[str, Any]]], report: str,
+                  book: str | None = None) -> list[dict[str, Any]]:
+    """Each variant (its book or None for `book`, and its settings) in its own workspace, sharing the LLM cache."""
+    base = settings_for(domain, preset, model, workspace, book=book)
     rows: list[dict[str, Any]] = []
-    for name, (book, overrides) in variants.items():
-        ws = base.workspace if not overrides and book is None else base.workspace / "ablations" / _slug(name)
+    for name, (variant_book, overrides) in variants.items():
+        own = variant_book is not None or overrides
+        ws = base.workspace / "ablations" / _slug(name) if own else base.workspace
         merged = {**overrides, "llm_cache": str(base.llm_cache_path)}
         settings = settings_for(domain, preset, model, str(ws), merged)
         summary = pipeline_flow.with_options(task_runner=task_runner(settings))(domain, preset, model, str(ws),
-                                                                                book, merged)
+                                                                                variant_book or book, merged)
         for r in summary["evaluation"]:
             if r["policy"] in ROW_POLICIES:
                 rows.append({"variant": name, **r})
@@ -65,9 +69,9 @@ def _run_variants(domain: str, preset: str, model: str | None, workspace: str | 
 
 
 def run_ablations(domain: str, preset: str = "demo", model: str | None = None, workspace: str | None = None,
-                  ) -> list[dict[str, Any]]:
+                  book: str | None = None) -> list[dict[str, Any]]:
     return _run_variants(domain, preset, model, workspace, {k: (None, v) for k, v in VARIANTS.items()},
-                         "ablations.json")
+                         "ablations.json", book)
 
 
 def book_variants(domain: str) -> dict[str, tuple[str | None, dict[str, Any]]]:
@@ -82,5 +86,6 @@ def book_variants(domain: str) -> dict[str, tuple[str | None, dict[str, Any]]]:
 
 
 def run_book_ablations(domain: str, preset: str = "demo", model: str | None = None, workspace: str | None = None,
-                       ) -> list[dict[str, Any]]:
-    return _run_variants(domain, preset, model, workspace, book_variants(domain), "book_ablations.json")
+                       book: str | None = None) -> list[dict[str, Any]]:
+    """`book` (default: the game's) is the first row; the other books are the game's own variants."""
+    return _run_variants(domain, preset, model, workspace, book_variants(domain), "book_ablations.json", book)
