@@ -57,17 +57,20 @@ class EchoAnswer(BaseModel):
     attempt: int = 0
     feedback: str | None = None
     echo: str | None = None
+    dynamics_error_rate: float | None = None
 
 
 class EchoResponder:
-    """Answers from the prompt alone: a seeded number, the role, the re-ask it saw, the <echo> section.
+    """Answers from the prompt alone: a seeded number, the role, the re-ask it saw, the <echo> section, and
+    the simulator's dynamics error rate (so a test sees which settings answered).
 
     A prompt with an <incomplete> section gets an answer missing `value` until it has been re-asked.
     """
 
     def respond(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         answer: dict[str, Any] = {"value": rng.randint(0, 10**9), "role": request.role, "attempt": request.attempt,
-                                  "feedback": request.feedback, "echo": request.sections.get("echo")}
+                                  "feedback": request.feedback, "echo": request.sections.get("echo"),
+                                  "dynamics_error_rate": sim.dynamics_error_rate}
         if "incomplete" in request.sections and request.feedback is None:
             del answer["value"]
         return answer

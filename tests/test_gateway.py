@@ -166,6 +166,27 @@ def test_cache_keys_on_the_call_seed_and_use_cache_false_bypasses_it(make_gatewa
     assert gw.cache.count() == 2
 
 
+def test_gateways_with_different_sim_settings_answer_each_with_its_own(make_gateway):
+    """Each gateway has its own simulator: a later one in the process changes neither the answers nor the
+    cache keys of an earlier one, even on one shared cache."""
+    def ask(gw, use_cache=True):
+        return gw.complete(stage="s", role="policy", messages=prompt(echo="x"), response_model=EchoAnswer,
+                           use_cache=use_cache)
+
+    a = make_gateway("a", sim={"dynamics_error_rate": 0.1})
+    first = ask(a).value
+    b = make_gateway("b", sim={"dynamics_error_rate": 0.3}, seed=1)
+    c = make_gateway("c", sim={"exception_rate": 1.0}, max_retries=0)
+    assert ask(b).value.dynamics_error_rate == 0.3 and ask(b).value.value != first.value
+    assert ask(a, use_cache=False).value == first  # a's own rates and seed, after b and c were made
+    with pytest.raises(ProviderError, match="InternalServerError"):
+        ask(c)  # c's faults are c's alone
+    assert ask(a, use_cache=False).value == first
+    shared = make_gateway("a", sim={"dynamics_error_rate": 0.3})  # a's cache, b's rates
+    assert ask(shared).value.dynamics_error_rate == 0.3
+    assert (usage_of(shared, "s")["cache_hits"], usage_of(shared, "s")["calls"]) == (0, 4)
+
+
 # ---------------------------------------------------------------- the concurrency bound
 
 def test_the_bound_holds_under_100_concurrent_calls(make_gateway, monkeypatch):

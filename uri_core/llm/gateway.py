@@ -1,9 +1,10 @@
 """The one door through which every LLM call passes.
 
-complete() = cache lookup -> litellm async completion (retries with backoff on transient faults,
-a process-wide concurrency bound and optional rate limit) -> JSON parsed into the caller's pydantic
-model -> the caller's domain check -> a bounded re-ask that quotes the error. Validated answers are
-cached; usage is counted per (stage, role, model) in the workspace.
+complete() = cache lookup -> the provider's async completion (litellm's, or the gateway's own simulator
+for sim/<domain>; retries with backoff on transient faults, a process-wide concurrency bound and optional
+rate limit) -> JSON parsed into the caller's pydantic model -> the caller's domain check -> a bounded
+re-ask that quotes the error. Validated answers are cached; usage is counted per (stage, role, model)
+in the workspace.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ from uri_core.llm.errors import (
     MissingCredentialsError,
     ProviderError,
 )
+from uri_core.llm.providers import SIM_PREFIX, litellm_reply, register_local_provider, sim_client
 from uri_core.llm.sim import PingAnswer, ping_messages
 from uri_core.settings import RoleModel, Settings
 
@@ -237,8 +239,8 @@ class Gateway:
         self.cache = cache or ResponseCache(settings.llm_cache_path)
         self.limiter = process_limiter(settings.concurrency, settings.requests_per_second)
         self._no_json_mode: set[str] = set()
-        from uri_core.llm.providers import register_providers
-        register_providers(settings)
+        self.sim = sim_client(settings)
+        register_local_provider()
 
     # ------------------------------------------------------------ public API
 
@@ -247,7 +249,7 @@ class Gateway:
 
     def _sim_key(self, model: str) -> dict[str, float] | None:
         """The simulator's answers depend on its error rates, so they are part of its cache key."""
-        return self.settings.sim.answer_rates() if model.startswith("sim/") else None
+        return self.sim.engine.sim.answer_rates() if model.startswith(SIM_PREFIX) else None
 
     def check_credentials(self, roles: Iterable[str]) -> None:
         """Fail before any work when a role's model needs an API key that is not in the environment."""
@@ -359,7 +361,10 @@ class Gateway:
             async with self.limiter, prefect_quota(s):
                 try:
                     self.cache.add_usage(stage, role, model, calls=1)
-                    response = await litellm.acompletion(**kwargs)
+                    if model.startswith(SIM_PREFIX):
+                        reply = await self.sim.acompletion(model, messages, seed)
+                    else:
+                        reply = litellm_reply(await litellm.acompletion(**kwargs))
                 except TRANSIENT as err:
                     self.cache.add_usage(stage, role, model, failures=1)
                     if attempt == s.max_retries:
@@ -394,24 +399,15 @@ class Gateway:
                     raise ProviderError(f"{type(err).__name__} from {model}: {err}", stage=stage,
                                         request_key=key) from err
                 else:
-                    self._count_tokens(stage, role, model, response)
-                    if response.choices[0].finish_reason == "content_filter":
+                    self.cache.add_usage(stage, role, model, prompt_tokens=reply.prompt_tokens,
+                                         completion_tokens=reply.completion_tokens, cost=reply.cost)
+                    if reply.finish_reason == "content_filter":
                         raise ContentFilterError(f"{model}'s content filter withheld the answer", stage=stage,
                                                  request_key=key)
-                    content = response.choices[0].message.content
+                    content = reply.content
                     return content if isinstance(content, str) else json.dumps(content)
             await asyncio.sleep(delay)
             attempt += 1
-
-    def _count_tokens(self, stage: str, role: str, model: str, response: Any) -> None:
-        usage = getattr(response, "usage", None)
-        cost = 0.0
-        try:
-            cost = float(response._hidden_params.get("response_cost") or 0.0)
-        except (AttributeError, TypeError, ValueError):
-            pass
-        self.cache.add_usage(stage, role, model, prompt_tokens=getattr(usage, "prompt_tokens", 0) or 0,
-                             completion_tokens=getattr(usage, "completion_tokens", 0) or 0, cost=cost)
 
 
 def open_gateway(settings: Settings, domain: str) -> Gateway:

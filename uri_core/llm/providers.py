@@ -1,85 +1,95 @@
-"""In-process providers registered with litellm: `sim/<domain>` (the offline simulator) and
-`local/<model>` (llama.cpp, uri_core.llm.local).
+"""The providers that answer in this process: `sim/<domain>` (the offline simulator) and `local/<model>`
+(llama.cpp, uri_core.llm.local, registered with litellm).
+
+The simulator is called without litellm: litellm's bookkeeping around one in-process answer (logging
+objects, model-info lookups, a hop to a worker thread) costs about 3 ms of CPU, a hundred times the
+answer itself. Each gateway holds its own SimClient, so gateways with different simulator settings in
+one process answer each with its own. litellm still carries the simulator over a real wire: `uri
+sim-server` reached as openai/<name> (tests/test_sim_server.py).
 
 A real provider needs nothing here: litellm reaches it by its model string alone.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import httpx
 import litellm
-from litellm.llms.custom_llm import CustomLLM, CustomLLMError
 
 from uri_core.llm.sim import SimEngine, SimFault, count_tokens
 from uri_core.settings import Settings
 
+SIM_PREFIX = "sim/"
 
-def _provider_error(fault: SimFault) -> Exception:
+
+@dataclass
+class Reply:
+    """What the gateway reads of a provider's answer."""
+
+    content: str
+    finish_reason: str | None
+    prompt_tokens: int = 0
+    completion_tokens: int = 0
+    cost: float = 0.0
+
+
+def litellm_reply(response: Any) -> Reply:
+    choice = response.choices[0]
+    usage = getattr(response, "usage", None)
+    try:
+        cost = float(response._hidden_params.get("response_cost") or 0.0)
+    except (AttributeError, TypeError, ValueError):
+        cost = 0.0
+    return Reply(content=choice.message.content, finish_reason=choice.finish_reason,
+                 prompt_tokens=getattr(usage, "prompt_tokens", 0) or 0,
+                 completion_tokens=getattr(usage, "completion_tokens", 0) or 0, cost=cost)
+
+
+def provider_error(fault: SimFault, model: str) -> Exception:
+    """A simulated fault as the litellm error a real provider's fault of that status becomes."""
     if fault.status_code == 429:
-        # Raised as litellm's own type so that the Retry-After header reaches the gateway.
         headers = {"retry-after": f"{fault.retry_after:g}"} if fault.retry_after is not None else {}
         response = httpx.Response(429, headers=headers, request=httpx.Request("POST", "http://sim.invalid"))
-        return litellm.RateLimitError(str(fault), llm_provider="sim", model="sim", response=response)
-    return CustomLLMError(fault.status_code, str(fault))
+        return litellm.RateLimitError(str(fault), llm_provider="sim", model=model, response=response)
+    if fault.status_code == 408:
+        return litellm.Timeout(str(fault), model=model, llm_provider="sim")
+    if fault.status_code == 503:
+        return litellm.ServiceUnavailableError(str(fault), llm_provider="sim", model=model)
+    return litellm.InternalServerError(str(fault), llm_provider="sim", model=model)
 
 
-class SimProvider(CustomLLM):
+class SimClient:
+    """The simulated provider `sim/<domain>`, answered by this client's own engine."""
+
     def __init__(self, engine: SimEngine) -> None:
-        super().__init__()
         self.engine = engine
 
-    def _response(self, model: str, messages: list[dict[str, Any]], content: str) -> litellm.ModelResponse:
+    async def acompletion(self, model: str, messages: list[dict[str, Any]], seed: int | None) -> Reply:
+        domain = model.removeprefix(SIM_PREFIX)
+        try:
+            content = await self.engine.answer(domain, messages, seed)
+        except SimFault as fault:
+            raise provider_error(fault, model) from fault
+        except ValueError as err:  # a request the simulator cannot read: what a provider answers with a 400
+            raise litellm.BadRequestError(str(err), model=model, llm_provider="sim") from err
         prompt = sum(count_tokens(str(m.get("content", ""))) for m in messages)
-        completion = count_tokens(content)
-        response = litellm.ModelResponse(
-            model=f"sim/{model}",
-            choices=[{"index": 0, "finish_reason": "stop", "message": {"role": "assistant", "content": content}}],
-            usage={"prompt_tokens": prompt, "completion_tokens": completion, "total_tokens": prompt + completion})
-        # A stamped cost spares litellm its model-price lookup (about half of its per-call overhead).
-        response._hidden_params["response_cost"] = 0.0
-        return response
-
-    async def acompletion(self, model: str, messages: list, api_base: str, custom_prompt_dict: dict,
-                          model_response: Any, print_verbose: Any, encoding: Any, api_key: Any, logging_obj: Any,
-                          optional_params: dict, acompletion: Any = None, litellm_params: Any = None,
-                          logger_fn: Any = None, headers: Any = None, timeout: Any = None,
-                          client: Any = None) -> litellm.ModelResponse:
-        try:
-            content = await self.engine.answer(model, messages, optional_params.get("seed"))
-        except SimFault as fault:
-            raise _provider_error(fault) from fault
-        except ValueError as err:
-            raise CustomLLMError(400, str(err)) from err
-        return self._response(model, messages, content)
-
-    def completion(self, model: str, messages: list, api_base: str, custom_prompt_dict: dict, model_response: Any,
-                   print_verbose: Any, encoding: Any, api_key: Any, logging_obj: Any, optional_params: dict,
-                   acompletion: Any = None, litellm_params: Any = None, logger_fn: Any = None, headers: Any = None,
-                   timeout: Any = None, client: Any = None) -> litellm.ModelResponse:
-        try:
-            content = self.engine.answer_sync(model, messages, optional_params.get("seed"))
-        except SimFault as fault:
-            raise _provider_error(fault) from fault
-        except ValueError as err:
-            raise CustomLLMError(400, str(err)) from err
-        return self._response(model, messages, content)
+        return Reply(content=content, finish_reason="stop", prompt_tokens=prompt,
+                     completion_tokens=count_tokens(content))
 
 
-def _set_provider(name: str, handler: CustomLLM) -> None:
-    litellm.custom_provider_map = [p for p in litellm.custom_provider_map if p["provider"] != name]
-    litellm.custom_provider_map.append({"provider": name, "custom_handler": handler})
-    litellm._custom_providers = [p for p in getattr(litellm, "_custom_providers", []) if p != name]
+def sim_client(settings: Settings) -> SimClient:
+    return SimClient(SimEngine(settings.sim, settings.seed))
+
+
+def register_local_provider() -> None:
+    """Register `local/` with litellm once per process (the llama.cpp model has no per-gateway state)."""
+    if any(p["provider"] == "local" for p in litellm.custom_provider_map):
+        return
     from litellm.utils import custom_llm_setup
+
+    from uri_core.llm.local import LocalProvider
+
+    litellm.custom_provider_map.append({"provider": "local", "custom_handler": LocalProvider()})
     custom_llm_setup()
-
-
-def register_providers(settings: Settings) -> SimEngine:
-    """(Re)register the simulated provider with these settings' error rates, faults and seed."""
-    engine = SimEngine(settings.sim, settings.seed)
-    _set_provider("sim", SimProvider(engine))
-    if not any(p["provider"] == "local" for p in litellm.custom_provider_map):
-        from uri_core.llm.local import LocalProvider
-        _set_provider("local", LocalProvider())
-    return engine

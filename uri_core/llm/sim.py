@@ -125,7 +125,7 @@ class SimEngine:
         self.sim = sim
         self.base_seed = base_seed
         self._responders: dict[str, SimResponder] = {}
-        # Faults come from their own process-wide stream, so a retried call can succeed and the
+        # Faults come from the engine's own stream, apart from the answers', so a retried call can succeed and the
         # answers themselves stay those of a run without faults.
         self._faults = random.Random(base_seed + 7919)
         self._faults_lock = threading.Lock()
