@@ -1,8 +1,9 @@
 """Content-addressed response cache and usage ledger in one SQLite file (WAL mode).
 
 Only validated answers are stored, so a re-run of a partially failed batch re-sends exactly the
-calls that had not succeeded. WAL plus a busy timeout makes it safe for several processes at once;
-each write is its own transaction, so a crash loses at most the answer in flight.
+calls that had not succeeded. WAL plus a busy timeout makes it safe for several processes at once.
+Answers and usage counts are written in batches, one transaction at most every FLUSH_S and whenever
+the gateway's batch ends (Gateway.run), so a crash loses at most the last FLUSH_S of answers.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-USAGE_FLUSH_S = 0.5  # usage counts are written in batches, at most this long after they happen
+FLUSH_S = 0.5  # answers and usage counts are written in batches, at most this long after they happen
 USAGE_FIELDS = ("calls", "cache_hits", "reasks", "failures", "valid_first", "valid_after_reask",
                 "never_valid", "prompt_tokens", "completion_tokens", "cost")
 
@@ -60,22 +61,26 @@ class ResponseCache:
         with self._lock:
             self._conn.executescript(_SCHEMA)
         self._pending: dict[tuple[str, str, str], dict[str, float]] = {}
+        self._pending_answers: dict[str, tuple[str, str, str, float]] = {}  # key -> (model, stage, answer, time)
         self._last_flush = time.monotonic()
         self._closed = False
         atexit.register(self.flush)
 
     def get(self, key: str) -> str | None:
         with self._lock:
+            pending = self._pending_answers.get(key)
+            if pending is not None:
+                return pending[2]
             row = self._conn.execute("SELECT answer FROM responses WHERE key = ?", (key,)).fetchone()
         return row[0] if row else None
 
     def put(self, key: str, *, model: str, stage: str, answer: str) -> None:
         with self._lock:
-            self._conn.execute(
-                "INSERT OR IGNORE INTO responses (key, model, stage, answer, created) VALUES (?, ?, ?, ?, ?)",
-                (key, model, stage, answer, time.time()))
+            self._pending_answers.setdefault(key, (model, stage, answer, time.time()))
+        self._flush_if_due()
 
     def count(self) -> int:
+        self.flush()
         with self._lock:
             return self._conn.execute("SELECT COUNT(*) FROM responses").fetchone()[0]
 
@@ -89,25 +94,34 @@ class ResponseCache:
             row = self._pending.setdefault((stage, role, model), {})
             for col, value in counts.items():
                 row[col] = row.get(col, 0.0) + value
-            due = time.monotonic() - self._last_flush >= USAGE_FLUSH_S
-        if due:
+        self._flush_if_due()
+
+    def _flush_if_due(self) -> None:
+        if time.monotonic() - self._last_flush >= FLUSH_S:
             self.flush()
 
     def flush(self) -> None:
-        """Write the pending usage counts, all in one transaction."""
+        """Write the pending answers and usage counts, all in one transaction."""
         sets = ", ".join(f"{c} = {c} + excluded.{c}" for c in USAGE_FIELDS)
         sql = (f"INSERT INTO usage (stage, role, model, {', '.join(USAGE_FIELDS)}) "
                f"VALUES (?, ?, ?, {', '.join('?' * len(USAGE_FIELDS))}) "
                f"ON CONFLICT (stage, role, model) DO UPDATE SET {sets}")
         with self._lock:
-            pending, self._pending = self._pending, {}
             self._last_flush = time.monotonic()
-            if not pending or self._closed:
+            if self._closed or not (self._pending or self._pending_answers):
                 return
             self._conn.execute("BEGIN IMMEDIATE")
-            self._conn.executemany(sql, [(*key, *[row.get(c, 0.0) for c in USAGE_FIELDS])
-                                         for key, row in pending.items()])
+            try:
+                self._conn.executemany(
+                    "INSERT OR IGNORE INTO responses (key, model, stage, answer, created) VALUES (?, ?, ?, ?, ?)",
+                    [(key, *row) for key, row in self._pending_answers.items()])
+                self._conn.executemany(sql, [(*key, *[row.get(c, 0.0) for c in USAGE_FIELDS])
+                                             for key, row in self._pending.items()])
+            except BaseException:
+                self._conn.execute("ROLLBACK")
+                raise
             self._conn.execute("COMMIT")
+            self._pending, self._pending_answers = {}, {}
 
     def usage_rows(self) -> list[dict[str, Any]]:
         self.flush()
