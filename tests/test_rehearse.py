@@ -3,6 +3,7 @@ checked against the real Tic-Tac-Toe game."""
 
 from __future__ import annotations
 
+import asyncio
 import random
 from pathlib import Path
 from typing import Any
@@ -89,6 +90,34 @@ def test_plain_vector_retrieval_ranks_pieces_by_their_own_text(workspace: Path) 
     assert r.retriever.store.scopes() == []  # no scope was needed
     with pytest.raises(ValueError, match="unknown retrieval mode"):
         Retriever(r.retriever.store, r.retriever.embedder, mode="bm25")
+
+
+def test_states_retrieved_together_share_one_embedding_call_and_one_vector_query(workspace: Path) -> None:
+    r = make(workspace, rehearse=RehearseSettings(n_ret=4))
+    store, embedder = r.retriever.store, r.retriever.embedder
+    states = [{"board": [1 if i == c else 0 for i in range(9)], "player_turn": 2} for c in range(5)]
+    texts = [D.state_text(s) for s in states]
+    seen: dict[str, list[int]] = {"embed": [], "search": []}
+    real_embed, real_search = embedder.embed, store.scope_search_many
+
+    def embed(batch):
+        seen["embed"].append(len(batch))
+        return real_embed(batch)
+
+    def search(vectors, kind, limit):
+        seen["search"].append(len(vectors))
+        return real_search(vectors, kind, limit)
+
+    embedder.embed, store.scope_search_many = embed, search
+
+    async def together():
+        return await asyncio.gather(*(r.retriever.aretrieve(t, "policy") for t in [*texts, texts[0]]))
+
+    got = r.gateway.run(together())
+    assert seen == {"embed": [5], "search": [5]}
+    for text, pieces in zip([*texts, texts[0]], got, strict=True):  # each as a query of its own gives
+        expected = [s.knowledge_id for s, _ in store.scope_search(real_embed([text])[0], "policy", 4)]
+        assert [p.id for p in pieces] == list(dict.fromkeys(expected))
 
 
 # ---------------------------------------------------------------- invalid actions
@@ -206,3 +235,14 @@ def test_instantiation_is_reused_for_the_configured_number_of_steps(workspace: P
     calls = rehearse_usage(r, "instantiate")["calls"]
     assert calls == len(KINDS) * ((len(out) + 1) // 2)
     assert rehearse_usage(r, "policy")["calls"] == len(out)
+
+
+def test_the_dynamics_answer_carries_the_reward_where_the_setting_says_so(workspace: Path) -> None:
+    r = make(workspace, rehearse=RehearseSettings(dynamics_reward=True))
+    ids = trajectory_ids("tictactoe", 0, 4)
+    out = r.gateway.run(rollout_batch(r, ids, D.initial_states(4, 0)))
+    for tid in ids:
+        check_against_game([t for t in out if t.trajectory_id == tid])  # the same transitions and rewards
+    roles = {u["role"]: u["calls"] for u in r.gateway.usage() if u["stage"] == "rehearse"}
+    assert "reward" not in roles and roles["dynamics"] == roles["policy"] == len(out)
+    assert all(t.models["reward"] == t.models["dynamics"] for t in out)

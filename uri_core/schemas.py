@@ -107,6 +107,12 @@ class RewardAnswer(Record):
     reward: float
 
 
+class DynamicsRewardAnswer(DynamicsAnswer):
+    """The dynamics answer carrying the reward too (settings.rehearse.dynamics_reward)."""
+
+    reward: float
+
+
 class AgentAnswer(Record):
     """Appendix D: the LLM as the agent itself."""
 

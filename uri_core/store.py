@@ -228,6 +228,37 @@ class Store:
             out.append((Scope(**row), 1.0 - float(distance)))
         return out
 
+    def scope_search_many(self, vectors: np.ndarray, kind: str, limit: int) -> list[list[tuple[Scope, float]]]:
+        """scope_search for each row of `vectors`, in one query (one scan of the table for all of them)."""
+        table = self._table("scopes")
+        out: list[list[tuple[Scope, float]]] = [[] for _ in range(len(vectors))]
+        if table is None or table.count_rows() == 0 or not len(vectors):
+            return out
+        for i, row in self._search_many(table, vectors, f"kind = {_quote(kind)}", limit):
+            distance = row.pop("_distance")
+            row.pop("vector")
+            out[i].append((Scope(**row), 1.0 - float(distance)))
+        return out
+
+    def knowledge_search_many(self, vectors: np.ndarray, kind: str, limit: int) -> list[list[Knowledge]]:
+        """knowledge_search for each row of `vectors`, in one query."""
+        r = self.last_round(kind)
+        table = self._table("knowledge")
+        out: list[list[Knowledge]] = [[] for _ in range(len(vectors))]
+        if r is None or table is None or not len(vectors):
+            return out
+        for i, row in self._search_many(table, vectors, f"kind = {_quote(kind)} AND round = {r}", limit):
+            out[i].append(Knowledge(**{k: v for k, v in row.items() if k not in ("vector", "_distance")}))
+        return out
+
+    @staticmethod
+    def _search_many(table: Any, vectors: np.ndarray, where: str, limit: int) -> Iterator[tuple[int, dict[str, Any]]]:
+        """(query index, row) of a multi-vector query: LanceDB answers each vector, nearest first."""
+        rows = (table.search(list(np.asarray(vectors, dtype=np.float32))).distance_type("cosine")
+                .where(where, prefilter=True).limit(limit).to_arrow().to_pylist())
+        for row in rows:
+            yield int(row.pop("query_index", 0)), row
+
     def pieces_by_id(self, ids: list[str]) -> dict[str, Knowledge]:
         if not ids:
             return {}

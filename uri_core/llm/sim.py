@@ -133,7 +133,8 @@ class SimEngine:
     def responder(self, domain: str) -> SimResponder:
         if domain not in self._responders:
             from uri_core.domain import load_domain
-            self._responders[domain] = load_domain(domain).sim_responder()
+            from uri_core.llm.sim_combined import WithCombinedRole
+            self._responders[domain] = WithCombinedRole(load_domain(domain).sim_responder())
         return self._responders[domain]
 
     def draw_fault(self) -> str | None:

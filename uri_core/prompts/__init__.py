@@ -44,6 +44,9 @@ def build(role: str, info: SimInfo, kind: str | None = None, **sections: Any) ->
         "knowledge_format": info.knowledge_format.get(kind or "", ""),
         "hint": info.hints.get(kind or role, ""),
         "inference_format_example": info.inference_format_example.get(kind or role, ""),
+        # the dynamics_reward prompt asks for the reward beside the next state
+        "reward_knowledge_format": info.knowledge_format.get("reward", ""),
+        "reward_hint": info.hints.get("reward", ""),
     }
     body = template(role).format(**fill).rstrip()
     tagged = [section("knowledge_type", kind)] if kind else []

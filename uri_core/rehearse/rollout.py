@@ -22,6 +22,7 @@ from uri_core.rehearse.retrieve import Retriever
 from uri_core.schemas import (
     KINDS,
     DynamicsAnswer,
+    DynamicsRewardAnswer,
     InstantiateAnswer,
     PolicyAnswer,
     RewardAnswer,
@@ -54,7 +55,7 @@ class Rehearsal:
 async def instantiate(r: Rehearsal, state: dict, kind: str, seed: int | None) -> tuple[str, list[str], str]:
     """(instantiated code, ids of the pieces it came from, thought) for one (state, kind)."""
     text = r.domain.state_text(state)
-    pieces = await asyncio.to_thread(r.retriever.retrieve, text, kind)
+    pieces = await r.retriever.aretrieve(text, kind)
     messages = prompts.build("instantiate", r.domain.sim_info, kind,
                              knowledge=[{"id": p.id, "title": p.title, "code": p.code} for p in pieces],
                              observation=text, state_json=state)
@@ -103,6 +104,8 @@ async def _rollout(r: Rehearsal, trajectory_id: str, initial: dict, out: list[Tr
     d, s = r.domain, r.settings
     horizon, reuse = s.rehearse.horizon, max(1, s.rehearse.instantiate_reuse)
     models = {role: r.model(role) for role in ("instantiate", "policy", "dynamics", "reward")}
+    if s.rehearse.dynamics_reward:
+        models["reward"] = models["dynamics"]  # the dynamics model gives the reward too
     state = initial
     code: dict[str, str] = {}
     used: dict[str, list[str]] = {}
@@ -135,22 +138,26 @@ async def _rollout(r: Rehearsal, trajectory_id: str, initial: dict, out: list[Tr
             break
 
         canonical: dict = {}
-        check_dynamics = _dynamics_check(d, state, action, canonical)
-
+        combined = s.rehearse.dynamics_reward
         dynamics = await r.gateway.acomplete(
-            stage=r.stage, role="dynamics", response_model=DynamicsAnswer,
+            stage=r.stage, role="dynamics", response_model=DynamicsRewardAnswer if combined else DynamicsAnswer,
             seed=call_seed(trajectory_id, step, "dynamics"),
-            messages=prompts.build("dynamics", d.sim_info, "dynamics", knowledge=code["dynamics"], observation=text,
-                                   state_json=state, action=action),
-            check=rejecting(check_dynamics))
+            messages=prompts.build("dynamics_reward" if combined else "dynamics", d.sim_info, "dynamics",
+                                   knowledge=code["dynamics"], reward_knowledge=code["reward"] if combined else None,
+                                   observation=text, state_json=state, action=action),
+            check=rejecting(_dynamics_check(d, state, action, canonical)))
         state_valid = dynamics.valid
         next_state = dict(canonical) if dynamics.valid else dynamics.value.next_state
         terminal = bool(dynamics.value.terminal)
 
-        reward = await r.gateway.acomplete(
-            stage=r.stage, role="reward", response_model=RewardAnswer, seed=call_seed(trajectory_id, step, "reward"),
-            messages=prompts.build("reward", d.sim_info, "reward", knowledge=code["reward"], observation=text,
-                                   state_json=state, action=action, next_state_json=next_state))
+        if combined:
+            reward = dynamics
+        else:
+            reward = await r.gateway.acomplete(
+                stage=r.stage, role="reward", response_model=RewardAnswer,
+                seed=call_seed(trajectory_id, step, "reward"),
+                messages=prompts.build("reward", d.sim_info, "reward", knowledge=code["reward"], observation=text,
+                                       state_json=state, action=action, next_state_json=next_state))
 
         out.append(Transition(
             trajectory_id=trajectory_id, step=step, state=state, state_vec=d.state_vector(state).tolist(),
@@ -159,7 +166,7 @@ async def _rollout(r: Rehearsal, trajectory_id: str, initial: dict, out: list[Tr
             thoughts={"policy": policy.value.thought, "dynamics": dynamics.value.thought,
                       "reward": reward.value.thought},
             knowledge_ids=knowledge_ids, models=models,
-            action_valid=policy.valid, state_valid=state_valid, reward_valid=reward.valid))
+            action_valid=policy.valid, state_valid=state_valid, reward_valid=combined or reward.valid))
         if terminal or not state_valid:
             break
         state = next_state

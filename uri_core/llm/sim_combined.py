@@ -1,0 +1,38 @@
+"""The simulator's answer to the combined role `dynamics_reward` (settings.rehearse.dynamics_reward): one
+request that asks for the next state and the reward at once.
+
+A model answering both parts reads each part's knowledge for that part: here the game's own dynamics
+answer to the request, then its own reward answer about the next state that answer gave. Every other
+role goes to the game's responder unchanged.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import random
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from uri_core.llm.sim import SimRequest, SimResponder
+    from uri_core.settings import SimSettings
+
+COMBINED_ROLE = "dynamics_reward"
+
+
+class WithCombinedRole:
+    def __init__(self, responder: SimResponder) -> None:
+        self.responder = responder
+
+    def respond(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
+        if request.role != COMBINED_ROLE:
+            return self.responder.respond(request, rng, sim)
+        sections = {k: v for k, v in request.sections.items() if k != "reward_knowledge"}
+        dynamics = self.responder.respond(dataclasses.replace(request, role="dynamics", sections=sections), rng, sim)
+        reward_sections = {**sections, "knowledge_type": "reward",
+                           "knowledge": request.sections.get("reward_knowledge", ""),
+                           "next_state_json": json.dumps(dynamics.get("next_state"), ensure_ascii=False)}
+        reward = self.responder.respond(dataclasses.replace(request, role="reward", sections=reward_sections),
+                                        rng, sim)
+        thought = " ".join(t for t in (dynamics.get("thought"), reward.get("thought")) if t)
+        return {**dynamics, "thought": thought, "reward": reward.get("reward")}
