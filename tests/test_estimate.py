@@ -58,7 +58,8 @@ def test_counts_follow_the_preset(clean_env: Path, ttt) -> None:
     # tiny: 8 trajectories of min(H, 3.5) steps; paper: 1500
     assert math.isclose(t["policy"].calls, 8 * 3.5 * 1.1, rel_tol=1e-6)
     assert math.isclose(p["policy"].calls, 1500 * 3.5 * 1.1, rel_tol=1e-6)
-    assert math.isclose(p["instantiate"].calls, 1500 * 3 * math.ceil(3.5 / 3) * 1.1, rel_tol=1e-6)
+    # reused over the horizon: every trajectory starts from the empty board and shares its instantiation
+    assert math.isclose(p["instantiate"].calls, 1 * 3 * 1.1, rel_tol=1e-6)
     assert paper.aggregation_rounds > tiny.aggregation_rounds
     assert p["aggregate"].calls > 0
     # the tiny preset retrieves fewer pieces, so its instantiate prompt is shorter
@@ -71,7 +72,10 @@ def test_horizon_and_reuse_cut_the_rollout(clean_env: Path, ttt) -> None:
     cut = _by_role(estimate(Settings(preset="tiny", rehearse={"horizon": 2, "instantiate_reuse": 1}), ttt, long))
     assert math.isclose(base["policy"].calls, 8 * 9 * 1.1, rel_tol=1e-6)
     assert math.isclose(cut["policy"].calls, 8 * 2 * 1.1, rel_tol=1e-6)
-    assert math.isclose(cut["instantiate"].calls, 8 * 3 * 2 * 1.1, rel_tol=1e-6)
+    assert math.isclose(cut["instantiate"].calls, (1 + 8 * 1) * 3 * 1.1, rel_tol=1e-6)  # the first one shared
+    combined = _by_role(estimate(Settings(preset="tiny", rehearse={"dynamics_reward": True}), ttt, long))
+    assert combined["reward"].calls == 0 and math.isclose(combined["dynamics"].calls, base["dynamics"].calls)
+    assert combined["dynamics"].prompt_tokens > base["dynamics"].prompt_tokens  # it holds the reward's part too
 
 
 def test_counts_follow_the_book(clean_env: Path, ttt, tmp_path: Path) -> None:

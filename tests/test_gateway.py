@@ -187,6 +187,15 @@ def test_gateways_with_different_sim_settings_answer_each_with_its_own(make_gate
     assert (usage_of(shared, "s")["cache_hits"], usage_of(shared, "s")["calls"]) == (0, 4)
 
 
+def test_identical_requests_in_flight_together_are_sent_once(make_gateway):
+    gw = make_gateway(sim={"latency_s": 0.02})
+    answers = gw.gather(gw.acomplete(stage="s", role="policy", messages=prompt(echo="same"), response_model=EchoAnswer,
+                                     seed=3) for _ in range(20))
+    assert all(a.value == answers[0].value and a.valid for a in answers)
+    u = usage_of(gw, "s")
+    assert (u["calls"], u["cache_hits"], u["valid_first"]) == (1, 19, 20)
+
+
 # ---------------------------------------------------------------- the concurrency bound
 
 def test_the_bound_holds_under_100_concurrent_calls(make_gateway, monkeypatch):

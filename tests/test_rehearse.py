@@ -229,6 +229,14 @@ def test_rollout_of_a_known_state(workspace: Path, board: list[int], best: int, 
     assert again == out  # same request, same answer (from the cache)
 
 
+def test_trajectories_from_one_state_share_its_instantiation_over_the_horizon(workspace: Path) -> None:
+    r = make(workspace)
+    out = r.gateway.run(rollout_batch(r, trajectory_ids("tictactoe", 0, 3), D.initial_states(3, 0)))
+    assert len({t.trajectory_id for t in out}) == 3 and max(t.step for t in out) >= 2
+    instantiate = rehearse_usage(r, "instantiate")
+    assert (instantiate["calls"], instantiate["cache_hits"]) == (len(KINDS), 2 * len(KINDS))
+
+
 def test_instantiation_is_reused_for_the_configured_number_of_steps(workspace: Path) -> None:
     r = make(workspace, rehearse=RehearseSettings(instantiate_reuse=2))
     out = r.gateway.run(rollout(r, "t-reuse", D.initial_states(1, 0)[0]))

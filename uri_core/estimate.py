@@ -4,8 +4,9 @@ The call structure is the pipeline's own (uri_core.understand, uri_core.rehearse
 per (segment, kind), its context growing by a paragraph until an answer "none" clears it; aggregate
 = one call per group of N_agg similar pieces per round, until a round no longer shrinks the set;
 scope = ceil(pieces / n_scope) per kind; rollout = per trajectory min(H, the game's episode length)
-steps of one policy, one dynamics and one reward call, and one instantiate call per kind every
-`instantiate_reuse` steps. Prompt tokens come from the real templates filled with the game's
+steps of one policy, one dynamics and one reward call (no reward call with rehearse.dynamics_reward),
+and one instantiate call per kind every `instantiate_reuse` steps, the first one shared by the
+trajectories that start from the same state. Prompt tokens come from the real templates filled with the game's
 sim_info, its book's segments and an initial state. What the answers themselves decide (how often
 a paragraph holds knowledge, how many pieces merge) is in Assumptions, stated and overridable.
 """
@@ -168,23 +169,29 @@ def estimate(settings: Settings, domain: Domain, assumptions: Assumptions | None
         steps = sum(lengths) / len(lengths)
         instantiations = sum(math.ceil(n / reuse) for n in lengths) / len(lengths)
     n_traj = rh.trajectories
+    starts = len({json.dumps(s, sort_keys=True) for s in domain.initial_states(n_traj, settings.seed)})
     state = domain.initial_states(1, settings.seed)[0]
     text = domain.state_text(state)
     code = "x" * a.code_chars
     for kind in KINDS:
         ret = _pieces(min(rh.n_ret, max(1, math.ceil(pieces))), a.piece_chars)
-        add("instantiate", n_traj * instantiations,
+        add("instantiate", starts + n_traj * (instantiations - 1),
             prompts.build("instantiate", info, kind, knowledge=[{k: p[k] for k in ("title", "code")} for p in ret],
                           observation=text, state_json=state))
     legal = domain.legal_actions(state)
     action = legal[0] if legal else 0
     add("policy", n_traj * steps, prompts.build("policy", info, "policy", knowledge=code, observation=text,
                                                 state_json=state, legal_actions=legal))
-    add("dynamics", n_traj * steps, prompts.build("dynamics", info, "dynamics", knowledge=code, observation=text,
-                                                  state_json=state, action=action))
-    add("reward", n_traj * steps, prompts.build("reward", info, "reward", knowledge=code, observation=text,
-                                                state_json=state, action=action,
-                                                next_state_json=json.loads(json.dumps(state))))
+    if rh.dynamics_reward:
+        add("dynamics", n_traj * steps, prompts.build("dynamics_reward", info, "dynamics", knowledge=code,
+                                                      reward_knowledge=code, observation=text, state_json=state,
+                                                      action=action))
+    else:
+        add("dynamics", n_traj * steps, prompts.build("dynamics", info, "dynamics", knowledge=code,
+                                                      observation=text, state_json=state, action=action))
+        add("reward", n_traj * steps, prompts.build("reward", info, "reward", knowledge=code, observation=text,
+                                                    state_json=state, action=action,
+                                                    next_state_json=json.loads(json.dumps(state))))
 
     out: list[RoleEstimate] = []
     for role, row in rows.items():

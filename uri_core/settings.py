@@ -81,7 +81,8 @@ class RehearseSettings(BaseModel):
     n_scope: int = 5
     n_ret: int = 15
     retrieval: Literal["scope", "vector"] = "scope"
-    instantiate_reuse: int = Field(default=3, ge=1, description="steps one instantiation of the knowledge serves")
+    instantiate_reuse: int = Field(default=10, ge=1, description="steps one instantiation of the knowledge serves "
+                                   "(the paper reuses it over the horizon)")
     horizon: int = 10
     dynamics_reward: bool = Field(default=False, description="the dynamics answer carries the reward: one call per "
                                   "step instead of the paper's two (a dynamics and a reward model)")

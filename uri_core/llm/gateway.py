@@ -239,6 +239,7 @@ class Gateway:
         self.cache = cache or ResponseCache(settings.llm_cache_path)
         self.limiter = process_limiter(settings.concurrency, settings.requests_per_second)
         self._no_json_mode: set[str] = set()
+        self._in_flight: dict[str, asyncio.Future[str]] = {}  # request key -> its send (on the loop's thread)
         self.sim = sim_client(settings)
         register_local_provider()
 
@@ -275,7 +276,7 @@ class Gateway:
             if raw is not None:
                 self.cache.add_usage(stage, role, model, cache_hits=1)
             else:
-                raw = await self._send(stage, role, rm, messages, response_model, seed, key, cut)
+                raw = await self._send_once(stage, role, rm, messages, response_model, seed, key, cut, use_cache)
             try:
                 value = parse_answer(raw, response_model)
             except (ValidationError, ValueError) as err:
@@ -338,6 +339,23 @@ class Gateway:
                 "seconds": round(time.monotonic() - start, 3), "error": error}
 
     # ------------------------------------------------------------ sending, with retries
+
+    async def _send_once(self, stage: str, role: str, rm: RoleModel, messages: list[dict[str, str]],
+                         response_model: type[BaseModel], seed: int | None, key: str, cut: str | None,
+                         share: bool) -> str:
+        """One send per request key at a time: a caller asking what another caller is asking already waits for
+        that answer (counted as a cache hit) instead of sending the same request again."""
+        if not share:
+            return await self._send(stage, role, rm, messages, response_model, seed, key, cut)
+        pending = self._in_flight.get(key)
+        if pending is not None:
+            raw = await asyncio.shield(pending)
+            self.cache.add_usage(stage, role, rm.model or "", cache_hits=1)
+            return raw
+        send = asyncio.ensure_future(self._send(stage, role, rm, messages, response_model, seed, key, cut))
+        self._in_flight[key] = send
+        send.add_done_callback(lambda _: self._in_flight.pop(key, None))
+        return await asyncio.shield(send)
 
     async def _send(self, stage: str, role: str, rm: RoleModel, messages: list[dict[str, str]],
                     response_model: type[BaseModel], seed: int | None, key: str, cut: str | None = None) -> str:

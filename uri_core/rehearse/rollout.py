@@ -2,9 +2,14 @@
 
 Every step is seen from the learner: it is to move in `state`, picks `action` (policy LLM), the
 dynamics LLM imagines the state where the learner moves again (its move and the opponent's reply)
-or the end of the game, and the reward LLM scores the move. The game checks each proposal; a wrong
-one is re-asked within a bound and, if still wrong, kept with its validity flag (introspection must
-see the model's errors), and the trajectory ends there because nothing sound follows from it.
+or the end of the game, and the reward LLM scores the move (with rehearse.dynamics_reward, the
+dynamics answer gives the reward too). The game checks each proposal; a wrong one is re-asked within
+a bound and, if still wrong, kept with its validity flag (introspection must see the model's errors),
+and the trajectory ends there because nothing sound follows from it.
+
+The knowledge is instantiated for the state a trajectory starts from and serves `instantiate_reuse`
+steps (the whole horizon by default, as in the paper). An instantiation is a function of the state and
+the knowledge, so trajectories that meet the same state share one (its call's seed is the state's).
 """
 
 from __future__ import annotations
@@ -113,7 +118,7 @@ async def _rollout(r: Rehearsal, trajectory_id: str, initial: dict, out: list[Tr
         if d.is_terminal(state):
             break
         if step % reuse == 0:
-            results = await asyncio.gather(*[instantiate(r, state, kind, call_seed(trajectory_id, step, kind))
+            results = await asyncio.gather(*[instantiate(r, state, kind, call_seed("instantiate", kind, state))
                                              for kind in KINDS])
             for kind, (kind_code, ids, _) in zip(KINDS, results, strict=True):
                 code[kind], used[kind] = kind_code, ids
