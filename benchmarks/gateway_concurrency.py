@@ -1,8 +1,9 @@
 """Gateway throughput and overhead on the simulated provider.
 
 1. 400 calls with 200 ms added latency at concurrency 16: achieved calls/s and its ratio to the ideal 80.
-2. Per-call overhead at zero latency, split into the gateway's own part (cache lookup and write, parsing,
-   usage ledger) and litellm's part (litellm.acompletion around the same simulated provider).
+2. Per-call CPU at zero latency: the gateway's own part (cache lookup and write, key, parsing, usage
+   ledger) around the simulated provider it answers in process, and, for comparison, what litellm adds
+   around the same engine (litellm.acompletion on a custom provider): the cost a real provider's call pays.
 
 Run: python benchmarks/gateway_concurrency.py [--calls 400] [--latency 0.2] [--concurrency 16] [--overhead-calls 300]
 """
@@ -10,6 +11,7 @@ Run: python benchmarks/gateway_concurrency.py [--calls 400] [--latency 0.2] [--c
 from __future__ import annotations
 
 import argparse
+import os
 import random
 import tempfile
 import time
@@ -51,33 +53,51 @@ def throughput(home: Path, calls: int, latency: float, concurrency: int) -> floa
     return calls / elapsed
 
 
+def litellm_provider(engine: SimEngine) -> str:
+    """The engine as a litellm custom provider `bench-litellm/<domain>`; returns the model string."""
+    import litellm
+    from litellm.utils import custom_llm_setup
+
+    class EngineProvider(litellm.CustomLLM):
+        async def acompletion(self, model: str, messages: list, *args: Any, **kwargs: Any) -> litellm.ModelResponse:
+            content = await engine.answer(model, messages, kwargs.get("optional_params", {}).get("seed"))
+            response = litellm.ModelResponse(model=model, choices=[{"index": 0, "finish_reason": "stop", "message": {
+                "role": "assistant", "content": content}}])
+            response._hidden_params["response_cost"] = 0.0  # spares litellm its price lookup
+            return response
+
+    litellm.custom_provider_map.append({"provider": "bench-litellm", "custom_handler": EngineProvider()})
+    custom_llm_setup()
+    return "bench-litellm/bench"
+
+
 def overhead(home: Path, n: int) -> dict[str, float]:
     import litellm
 
     gw = Gateway(Settings(home=home / "overhead"), "bench")
     rm = gw.role_model("policy")
     engine = SimEngine(SimSettings(), 0)
-    kwargs = dict(model=rm.model, temperature=rm.temperature, timeout=rm.timeout_s, num_retries=0,
+    kwargs = dict(model=litellm_provider(engine), temperature=rm.temperature, timeout=rm.timeout_s, num_retries=0,
                   response_format={"type": "json_schema", "json_schema": {
                       "name": "Move", "schema": Move.model_json_schema(), "strict": False}})
 
     async def via_gateway(tag: str) -> float:
-        start = time.perf_counter()
+        start = time.process_time()
         for i in range(n):
             await gw.acomplete(stage="overhead", role="policy", messages=messages(i, tag), response_model=Move)
-        return (time.perf_counter() - start) / n
+        return (time.process_time() - start) / n
 
     async def via_litellm(tag: str) -> float:
-        start = time.perf_counter()
+        start = time.process_time()
         for i in range(n):
             await litellm.acompletion(messages=messages(i, tag), **kwargs)
-        return (time.perf_counter() - start) / n
+        return (time.process_time() - start) / n
 
     async def via_engine(tag: str) -> float:
-        start = time.perf_counter()
+        start = time.process_time()
         for i in range(n):
             await engine.answer("bench", messages(i, tag), None)
-        return (time.perf_counter() - start) / n
+        return (time.process_time() - start) / n
 
     gw.run(via_gateway("warm"))
     gw.run(via_litellm("warm"))
@@ -105,11 +125,13 @@ def main() -> None:
         print(f"throughput: {args.calls} calls, {args.latency * 1000:.0f} ms latency, concurrency {args.concurrency}: "
               f"{rate:.1f} calls/s, ratio to ideal {ideal:.0f} calls/s = {rate / ideal:.3f} (target >= 0.9)")
         t = overhead(home, args.overhead_calls)
-        gateway_ms = (t["gateway"] - t["litellm"]) * 1000
+        gateway_ms = (t["gateway"] - t["engine"]) * 1000
         litellm_ms = (t["litellm"] - t["engine"]) * 1000
-        print(f"per call at zero latency ({args.overhead_calls} sequential calls, best of 2): "
-              f"total {t['gateway'] * 1000:.3f} ms = gateway {gateway_ms:.3f} ms (cache lookup+write, parse, usage; "
-              f"target < 1 ms) + litellm {litellm_ms:.3f} ms + simulator {t['engine'] * 1000:.3f} ms")
+        load = os.getloadavg()
+        print(f"CPU per call at zero latency ({args.overhead_calls} sequential calls, best of 2; load average "
+              f"{load[0]:.2f}): gateway {t['gateway'] * 1000:.3f} ms = its own {gateway_ms:.3f} ms (cache lookup+write, "
+              f"key, parse, usage; target < 1 ms) + simulator {t['engine'] * 1000:.3f} ms; litellm around the same "
+              f"simulator adds {litellm_ms:.3f} ms (what a real provider's call pays)")
 
 
 if __name__ == "__main__":

@@ -6,8 +6,12 @@ untimed; then `--trajectories` rollouts run as one batch with a fresh response c
 - calls/s and transitions/s of the rollouts (wall and CPU), and calls per transition by role;
 - the CPU time per call of each part: the simulator's answers, the response cache, cache keys, pydantic
   parsing, prompts, the game's checks, embeddings and retrieval (each timed with its thread's CPU clock
-  around synchronous functions), and the rest (litellm, the gateway's control flow, the rollout, asyncio);
+  around synchronous functions), and the rest (the provider's path: litellm where a model goes through it,
+  the gateway's control flow, the rollout, asyncio);
 - the simulator called directly on the very requests of the run, as calls/s, and the ratio of the rates.
+
+torch runs one thread here, so that the embeddings' CPU is all on the thread that is timed (on two busy
+cores one thread also embeds faster than two).
 
 Run: python benchmarks/rehearse_throughput.py [--domain tictactoe] [--trajectories 100]
 """
@@ -198,6 +202,9 @@ def main() -> None:
     parser.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE",
                         help="a rehearse/sim setting for the measured run, e.g. rehearse.instantiate_reuse=10")
     args = parser.parse_args()
+    import torch
+
+    torch.set_num_threads(1)
     overrides: dict[str, dict[str, Any]] = defaultdict(dict)
     for item in args.set:
         key, value = item.split("=", 1)
@@ -227,7 +234,7 @@ def main() -> None:
         for label, seconds in sorted(timers.seconds.items(), key=lambda kv: -kv[1]):
             print(f"    {label:50s} {seconds / calls * 1000:7.3f} ms  {seconds / cpu:6.1%}")
         rest = cpu - sum(timers.seconds.values())
-        print(f"    {'rest (litellm, gateway flow, rollout, asyncio)':50s} {rest / calls * 1000:7.3f} ms  "
+        print(f"    {'rest (provider path, gateway flow, rollout, asyncio)':50s} {rest / calls * 1000:7.3f} ms  "
               f"{rest / cpu:6.1%}")
         sim_cpu = direct_simulator(settings, recorder.requests)
         sim_rate = len(recorder.requests) / sim_cpu
