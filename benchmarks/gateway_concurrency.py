@@ -56,7 +56,8 @@ def throughput(home: Path, calls: int, latency: float, concurrency: int) -> floa
 def litellm_provider(engine: SimEngine) -> str:
     """The engine as a litellm custom provider `bench-litellm/<domain>`; returns the model string."""
     import litellm
-    from litellm.utils import custom_llm_setup
+
+    from uri_core.llm.providers import _set_provider
 
     class EngineProvider(litellm.CustomLLM):
         async def acompletion(self, model: str, messages: list, *args: Any, **kwargs: Any) -> litellm.ModelResponse:
@@ -66,8 +67,7 @@ def litellm_provider(engine: SimEngine) -> str:
             response._hidden_params["response_cost"] = 0.0  # spares litellm its price lookup
             return response
 
-    litellm.custom_provider_map.append({"provider": "bench-litellm", "custom_handler": EngineProvider()})
-    custom_llm_setup()
+    _set_provider("bench-litellm", EngineProvider())
     return "bench-litellm/bench"
 
 

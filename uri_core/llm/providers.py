@@ -17,6 +17,7 @@ from typing import Any
 
 import httpx
 import litellm
+from litellm.llms.custom_llm import CustomLLM
 
 from uri_core.llm.sim import SimEngine, SimFault, count_tokens
 from uri_core.settings import Settings
@@ -83,13 +84,17 @@ def sim_client(settings: Settings) -> SimClient:
     return SimClient(SimEngine(settings.sim, settings.seed))
 
 
+def _set_provider(name: str, handler: CustomLLM) -> None:
+    """(Re)register an in-process litellm provider `name/...`."""
+    litellm.custom_provider_map = [p for p in litellm.custom_provider_map if p["provider"] != name]
+    litellm.custom_provider_map.append({"provider": name, "custom_handler": handler})
+    litellm._custom_providers = [p for p in getattr(litellm, "_custom_providers", []) if p != name]
+    from litellm.utils import custom_llm_setup
+    custom_llm_setup()
+
+
 def register_local_provider() -> None:
     """Register `local/` with litellm once per process (the llama.cpp model has no per-gateway state)."""
-    if any(p["provider"] == "local" for p in litellm.custom_provider_map):
-        return
-    from litellm.utils import custom_llm_setup
-
-    from uri_core.llm.local import LocalProvider
-
-    litellm.custom_provider_map.append({"provider": "local", "custom_handler": LocalProvider()})
-    custom_llm_setup()
+    if not any(p["provider"] == "local" for p in litellm.custom_provider_map):
+        from uri_core.llm.local import LocalProvider
+        _set_provider("local", LocalProvider())
