@@ -194,6 +194,11 @@ def test_identical_requests_in_flight_together_are_sent_once(make_gateway):
     assert all(a.value == answers[0].value and a.valid for a in answers)
     u = usage_of(gw, "s")
     assert (u["calls"], u["cache_hits"], u["valid_first"]) == (1, 19, 20)
+    failing = make_gateway("failing", sim={"latency_s": 0.02, "exception_rate": 1.0}, max_retries=1)
+    errors = failing.gather((failing.acomplete(stage="s", role="policy", messages=prompt(echo="same"),
+                                               response_model=EchoAnswer) for _ in range(5)), return_exceptions=True)
+    assert all(isinstance(e, ProviderError) for e in errors)  # each caller hears of the one send's failure
+    assert usage_of(failing, "s")["calls"] == 2  # one request, tried twice
 
 
 # ---------------------------------------------------------------- the concurrency bound

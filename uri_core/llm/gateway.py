@@ -103,6 +103,7 @@ class _Limiter:
     async def __aexit__(self, *exc: object) -> None:
         self.in_flight -= 1
         self.sem.release()
+        await asyncio.sleep(0)  # the caller let in starts its send before this one parses and stores its answer
 
 
 _loop: asyncio.AbstractEventLoop | None = None
@@ -352,10 +353,22 @@ class Gateway:
             raw = await asyncio.shield(pending)
             self.cache.add_usage(stage, role, rm.model or "", cache_hits=1)
             return raw
-        send = asyncio.ensure_future(self._send(stage, role, rm, messages, response_model, seed, key, cut))
-        self._in_flight[key] = send
-        send.add_done_callback(lambda _: self._in_flight.pop(key, None))
-        return await asyncio.shield(send)
+        # the first caller sends itself (a task of its own would start the send only after every other ready one)
+        answer = self._in_flight[key] = asyncio.get_running_loop().create_future()
+        try:
+            raw = await self._send(stage, role, rm, messages, response_model, seed, key, cut)
+        except BaseException as err:
+            if isinstance(err, asyncio.CancelledError):
+                answer.cancel()
+            else:
+                answer.set_exception(err)
+                answer.exception()  # marked as seen: the callers waiting for it, if any, raise it themselves
+            raise
+        else:
+            answer.set_result(raw)
+            return raw
+        finally:
+            del self._in_flight[key]
 
     async def _send(self, stage: str, role: str, rm: RoleModel, messages: list[dict[str, str]],
                     response_model: type[BaseModel], seed: int | None, key: str, cut: str | None = None) -> str:
