@@ -251,7 +251,7 @@ class Gateway:
 
     def _sim_key(self, model: str) -> dict[str, float] | None:
         """The simulator's answers depend on its error rates, so they are part of its cache key."""
-        return self.sim.engine.sim.answer_rates() if model.startswith(SIM_PREFIX) else None
+        return self.settings.sim.answer_rates() if model.startswith(SIM_PREFIX) else None
 
     def check_credentials(self, roles: Iterable[str]) -> None:
         """Fail before any work when a role's model needs an API key that is not in the environment."""

@@ -107,7 +107,7 @@ async def rollout(r: Rehearsal, trajectory_id: str, initial: dict) -> list[Trans
 
 async def _rollout(r: Rehearsal, trajectory_id: str, initial: dict, out: list[Transition]) -> None:
     d, s = r.domain, r.settings
-    horizon, reuse = s.rehearse.horizon, max(1, s.rehearse.instantiate_reuse)
+    horizon, reuse = s.rehearse.horizon, s.rehearse.instantiate_reuse
     models = {role: r.model(role) for role in ("instantiate", "policy", "dynamics", "reward")}
     if s.rehearse.dynamics_reward:
         models["reward"] = models["dynamics"]  # the dynamics model gives the reward too
@@ -156,7 +156,7 @@ async def _rollout(r: Rehearsal, trajectory_id: str, initial: dict, out: list[Tr
         terminal = bool(dynamics.value.terminal)
 
         if combined:
-            reward = dynamics
+            reward = dynamics  # its reward has no check of its own: valid whenever it parsed
         else:
             reward = await r.gateway.acomplete(
                 stage=r.stage, role="reward", response_model=RewardAnswer,
