@@ -166,6 +166,41 @@ def test_cache_keys_on_the_call_seed_and_use_cache_false_bypasses_it(make_gatewa
     assert gw.cache.count() == 2
 
 
+def test_gateways_with_different_sim_settings_answer_each_with_its_own(make_gateway):
+    """Each gateway has its own simulator: a later one in the process changes neither the answers nor the
+    cache keys of an earlier one, even on one shared cache."""
+    def ask(gw, use_cache=True):
+        return gw.complete(stage="s", role="policy", messages=prompt(echo="x"), response_model=EchoAnswer,
+                           use_cache=use_cache)
+
+    a = make_gateway("a", sim={"dynamics_error_rate": 0.1})
+    first = ask(a).value
+    b = make_gateway("b", sim={"dynamics_error_rate": 0.3}, seed=1)
+    c = make_gateway("c", sim={"exception_rate": 1.0}, max_retries=0)
+    assert ask(b).value.dynamics_error_rate == 0.3 and ask(b).value.value != first.value
+    assert ask(a, use_cache=False).value == first  # a's own rates and seed, after b and c were made
+    with pytest.raises(ProviderError, match="InternalServerError"):
+        ask(c)  # c's faults are c's alone
+    assert ask(a, use_cache=False).value == first
+    shared = make_gateway("a", sim={"dynamics_error_rate": 0.3})  # a's cache, b's rates
+    assert ask(shared).value.dynamics_error_rate == 0.3
+    assert (usage_of(shared, "s")["cache_hits"], usage_of(shared, "s")["calls"]) == (0, 4)
+
+
+def test_identical_requests_in_flight_together_are_sent_once(make_gateway):
+    gw = make_gateway(sim={"latency_s": 0.02})
+    answers = gw.gather(gw.acomplete(stage="s", role="policy", messages=prompt(echo="same"), response_model=EchoAnswer,
+                                     seed=3) for _ in range(20))
+    assert all(a.value == answers[0].value and a.valid for a in answers)
+    u = usage_of(gw, "s")
+    assert (u["calls"], u["cache_hits"], u["valid_first"]) == (1, 19, 20)
+    failing = make_gateway("failing", sim={"latency_s": 0.02, "exception_rate": 1.0}, max_retries=1)
+    errors = failing.gather((failing.acomplete(stage="s", role="policy", messages=prompt(echo="same"),
+                                               response_model=EchoAnswer) for _ in range(5)), return_exceptions=True)
+    assert all(isinstance(e, ProviderError) for e in errors)  # each caller hears of the one send's failure
+    assert usage_of(failing, "s")["calls"] == 2  # one request, tried twice
+
+
 # ---------------------------------------------------------------- the concurrency bound
 
 def test_the_bound_holds_under_100_concurrent_calls(make_gateway, monkeypatch):
@@ -228,8 +263,10 @@ def test_a_failed_batch_has_its_usage_on_disk_when_it_ends(make_gateway):
     with pytest.raises(RuntimeError, match="died after its calls"):
         gw.run(two_calls_then_crash())
     # a fresh reader (another process, or the rerun) sees what the crashed batch spent
-    rows = [r for r in ResponseCache(gw.cache.path).usage_rows() if r["stage"] == "batch"]
+    reader = ResponseCache(gw.cache.path)
+    rows = [r for r in reader.usage_rows() if r["stage"] == "batch"]
     assert [(r["calls"], r["valid_first"]) for r in rows] == [(2, 2)]
+    assert reader.count() == 2  # and its answers (written in one transaction with the counts)
 
 
 # ---------------------------------------------------------------- secrets

@@ -1,9 +1,10 @@
 """The one door through which every LLM call passes.
 
-complete() = cache lookup -> litellm async completion (retries with backoff on transient faults,
-a process-wide concurrency bound and optional rate limit) -> JSON parsed into the caller's pydantic
-model -> the caller's domain check -> a bounded re-ask that quotes the error. Validated answers are
-cached; usage is counted per (stage, role, model) in the workspace.
+complete() = cache lookup -> the provider's async completion (litellm's, or the gateway's own simulator
+for sim/<domain>; retries with backoff on transient faults, a process-wide concurrency bound and optional
+rate limit) -> JSON parsed into the caller's pydantic model -> the caller's domain check -> a bounded
+re-ask that quotes the error. Validated answers are cached; usage is counted per (stage, role, model)
+in the workspace.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ from uri_core.llm.errors import (
     LLMError,
     ProviderError,
 )
+from uri_core.llm.providers import SIM_PREFIX, litellm_reply, register_local_provider, sim_client
 from uri_core.llm.sim import PingAnswer, ping_messages
 from uri_core.settings import RoleModel, Settings
 
@@ -100,6 +102,7 @@ class _Limiter:
     async def __aexit__(self, *exc: object) -> None:
         self.in_flight -= 1
         self.sem.release()
+        await asyncio.sleep(0)  # the caller let in starts its send before this one parses and stores its answer
 
 
 _loop: asyncio.AbstractEventLoop | None = None
@@ -216,8 +219,9 @@ class Gateway:
         self.cache = cache or ResponseCache(settings.llm_cache_path)
         self.limiter = process_limiter(settings.concurrency, settings.requests_per_second)
         self._no_json_mode: set[str] = set()
-        from uri_core.llm.providers import register_providers
-        register_providers(settings)
+        self._in_flight: dict[str, asyncio.Future[str]] = {}  # request key -> its send (on the loop's thread)
+        self.sim = sim_client(settings)
+        register_local_provider()
 
     # ------------------------------------------------------------ public API
 
@@ -226,7 +230,7 @@ class Gateway:
 
     def _sim_key(self, model: str) -> dict[str, float] | None:
         """The simulator's answers depend on its error rates, so they are part of its cache key."""
-        return self.settings.sim.answer_rates() if model.startswith("sim/") else None
+        return self.settings.sim.answer_rates() if model.startswith(SIM_PREFIX) else None
 
     def check_credentials(self, roles: Iterable[str]) -> None:
         """Fail before any work when a role's model needs an API key that is not in the environment."""
@@ -252,7 +256,7 @@ class Gateway:
             if raw is not None:
                 self.cache.add_usage(stage, role, model, cache_hits=1)
             else:
-                raw = await self._send(stage, role, rm, messages, response_model, seed, key, cut)
+                raw = await self._send_once(stage, role, rm, messages, response_model, seed, key, cut, use_cache)
             try:
                 value = parse_answer(raw, response_model)
             except (ValidationError, ValueError) as err:
@@ -316,6 +320,35 @@ class Gateway:
 
     # ------------------------------------------------------------ sending, with retries
 
+    async def _send_once(self, stage: str, role: str, rm: RoleModel, messages: list[dict[str, str]],
+                         response_model: type[BaseModel], seed: int | None, key: str, cut: str | None,
+                         share: bool) -> str:
+        """One send per request key at a time: a caller asking what another caller is asking already waits for
+        that answer (counted as a cache hit) instead of sending the same request again."""
+        if not share:
+            return await self._send(stage, role, rm, messages, response_model, seed, key, cut)
+        pending = self._in_flight.get(key)
+        if pending is not None:
+            raw = await asyncio.shield(pending)
+            self.cache.add_usage(stage, role, rm.model or "", cache_hits=1)
+            return raw
+        # the first caller sends itself (a task of its own would start the send only after every other ready one)
+        answer = self._in_flight[key] = asyncio.get_running_loop().create_future()
+        try:
+            raw = await self._send(stage, role, rm, messages, response_model, seed, key, cut)
+        except BaseException as err:
+            if isinstance(err, asyncio.CancelledError):
+                answer.cancel()
+            else:
+                answer.set_exception(err)
+                answer.exception()  # marked as seen: the callers waiting for it, if any, raise it themselves
+            raise
+        else:
+            answer.set_result(raw)
+            return raw
+        finally:
+            del self._in_flight[key]
+
     async def _send(self, stage: str, role: str, rm: RoleModel, messages: list[dict[str, str]],
                     response_model: type[BaseModel], seed: int | None, key: str, cut: str | None = None) -> str:
         model = rm.model or ""
@@ -338,7 +371,10 @@ class Gateway:
             async with self.limiter, prefect_quota(s):
                 try:
                     self.cache.add_usage(stage, role, model, calls=1)
-                    response = await litellm.acompletion(**kwargs)
+                    if model.startswith(SIM_PREFIX):
+                        reply = await self.sim.acompletion(model, messages, seed)
+                    else:
+                        reply = litellm_reply(await litellm.acompletion(**kwargs))
                 except TRANSIENT as err:
                     self.cache.add_usage(stage, role, model, failures=1)
                     if attempt == s.max_retries:
@@ -373,24 +409,15 @@ class Gateway:
                     raise ProviderError(f"{type(err).__name__} from {model}: {err}", stage=stage,
                                         request_key=key) from err
                 else:
-                    self._count_tokens(stage, role, model, response)
-                    if response.choices[0].finish_reason == "content_filter":
+                    self.cache.add_usage(stage, role, model, prompt_tokens=reply.prompt_tokens,
+                                         completion_tokens=reply.completion_tokens, cost=reply.cost)
+                    if reply.finish_reason == "content_filter":
                         raise ContentFilterError(f"{model}'s content filter withheld the answer", stage=stage,
                                                  request_key=key)
-                    content = response.choices[0].message.content
+                    content = reply.content
                     return content if isinstance(content, str) else json.dumps(content)
             await asyncio.sleep(delay)
             attempt += 1
-
-    def _count_tokens(self, stage: str, role: str, model: str, response: Any) -> None:
-        usage = getattr(response, "usage", None)
-        cost = 0.0
-        try:
-            cost = float(response._hidden_params.get("response_cost") or 0.0)
-        except (AttributeError, TypeError, ValueError):
-            pass
-        self.cache.add_usage(stage, role, model, prompt_tokens=getattr(usage, "prompt_tokens", 0) or 0,
-                             completion_tokens=getattr(usage, "completion_tokens", 0) or 0, cost=cost)
 
 
 def open_gateway(settings: Settings, domain: str) -> Gateway:

@@ -125,7 +125,7 @@ class SimEngine:
         self.sim = sim
         self.base_seed = base_seed
         self._responders: dict[str, SimResponder] = {}
-        # Faults come from their own process-wide stream, so a retried call can succeed and the
+        # Faults come from the engine's own stream, apart from the answers', so a retried call can succeed and the
         # answers themselves stay those of a run without faults.
         self._faults = random.Random(base_seed + 7919)
         self._faults_lock = threading.Lock()
@@ -133,7 +133,8 @@ class SimEngine:
     def responder(self, domain: str) -> SimResponder:
         if domain not in self._responders:
             from uri_core.domain import load_domain
-            self._responders[domain] = load_domain(domain).sim_responder()
+            from uri_core.llm.sim_combined import WithCombinedRole
+            self._responders[domain] = WithCombinedRole(load_domain(domain).sim_responder())
         return self._responders[domain]
 
     def draw_fault(self) -> str | None:

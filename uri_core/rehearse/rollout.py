@@ -2,9 +2,14 @@
 
 Every step is seen from the learner: it is to move in `state`, picks `action` (policy LLM), the
 dynamics LLM imagines the state where the learner moves again (its move and the opponent's reply)
-or the end of the game, and the reward LLM scores the move. The game checks each proposal; a wrong
-one is re-asked within a bound and, if still wrong, kept with its validity flag (introspection must
-see the model's errors), and the trajectory ends there because nothing sound follows from it.
+or the end of the game, and the reward LLM scores the move (with rehearse.dynamics_reward, the
+dynamics answer gives the reward too). The game checks each proposal; a wrong one is re-asked within
+a bound and, if still wrong, kept with its validity flag (introspection must see the model's errors),
+and the trajectory ends there because nothing sound follows from it.
+
+The knowledge is instantiated for the state a trajectory starts from and serves `instantiate_reuse`
+steps (the whole horizon by default, as in the paper). An instantiation is a function of the state and
+the knowledge, so trajectories that meet the same state share one (its call's seed is the state's).
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ from uri_core.rehearse.retrieve import Retriever
 from uri_core.schemas import (
     KINDS,
     DynamicsAnswer,
+    DynamicsRewardAnswer,
     InstantiateAnswer,
     PolicyAnswer,
     RewardAnswer,
@@ -57,7 +63,7 @@ async def instantiate(r: Rehearsal, state: dict, kind: str, seed: int | None) ->
     if not r.settings.rehearse.use_knowledge:
         pieces = []
     else:
-        pieces = await asyncio.to_thread(r.retriever.retrieve, text, kind)
+        pieces = await r.retriever.aretrieve(text, kind)
     messages = prompts.build("instantiate", r.domain.sim_info, kind,
                              knowledge=[{"id": p.id, "title": p.title, "code": p.code} for p in pieces],
                              observation=text, state_json=state)
@@ -104,8 +110,10 @@ async def rollout(r: Rehearsal, trajectory_id: str, initial: dict) -> list[Trans
 
 async def _rollout(r: Rehearsal, trajectory_id: str, initial: dict, out: list[Transition]) -> None:
     d, s = r.domain, r.settings
-    horizon, reuse = s.rehearse.horizon, max(1, s.rehearse.instantiate_reuse)
+    horizon, reuse = s.rehearse.horizon, s.rehearse.instantiate_reuse
     models = {role: r.model(role) for role in ("instantiate", "policy", "dynamics", "reward")}
+    if s.rehearse.dynamics_reward:
+        models["reward"] = models["dynamics"]  # the dynamics model gives the reward too
     state = initial
     code: dict[str, str] = {}
     used: dict[str, list[str]] = {}
@@ -113,7 +121,7 @@ async def _rollout(r: Rehearsal, trajectory_id: str, initial: dict, out: list[Tr
         if d.is_terminal(state):
             break
         if step % reuse == 0:
-            results = await asyncio.gather(*[instantiate(r, state, kind, call_seed(trajectory_id, step, kind))
+            results = await asyncio.gather(*[instantiate(r, state, kind, call_seed("instantiate", kind, state))
                                              for kind in KINDS])
             for kind, (kind_code, ids, _) in zip(KINDS, results, strict=True):
                 code[kind], used[kind] = kind_code, ids
@@ -140,12 +148,13 @@ async def _rollout(r: Rehearsal, trajectory_id: str, initial: dict, out: list[Tr
         canonical: dict = {}
         check_dynamics = _dynamics_check(d, state, action, canonical)
         validate = s.rehearse.check_dynamics
-
+        combined = s.rehearse.dynamics_reward
         dynamics = await r.gateway.acomplete(
-            stage=r.stage, role="dynamics", response_model=DynamicsAnswer,
+            stage=r.stage, role="dynamics", response_model=DynamicsRewardAnswer if combined else DynamicsAnswer,
             seed=call_seed(trajectory_id, step, "dynamics"),
-            messages=prompts.build("dynamics", d.sim_info, "dynamics", knowledge=code["dynamics"], observation=text,
-                                   state_json=state, action=action),
+            messages=prompts.build("dynamics_reward" if combined else "dynamics", d.sim_info, "dynamics",
+                                   knowledge=code["dynamics"], reward_knowledge=code["reward"] if combined else None,
+                                   observation=text, state_json=state, action=action),
             check=rejecting(check_dynamics) if validate else None)
         terminal = bool(dynamics.value.terminal)
         if validate:
@@ -157,10 +166,14 @@ async def _rollout(r: Rehearsal, trajectory_id: str, initial: dict, out: list[Tr
             state_valid = _agrees(check_dynamics, dynamics.value)
             usable = _usable(d, next_state)
 
-        reward = await r.gateway.acomplete(
-            stage=r.stage, role="reward", response_model=RewardAnswer, seed=call_seed(trajectory_id, step, "reward"),
-            messages=prompts.build("reward", d.sim_info, "reward", knowledge=code["reward"], observation=text,
-                                   state_json=state, action=action, next_state_json=next_state))
+        if combined:
+            reward = dynamics  # its reward has no check of its own: valid whenever it parsed
+        else:
+            reward = await r.gateway.acomplete(
+                stage=r.stage, role="reward", response_model=RewardAnswer,
+                seed=call_seed(trajectory_id, step, "reward"),
+                messages=prompts.build("reward", d.sim_info, "reward", knowledge=code["reward"], observation=text,
+                                       state_json=state, action=action, next_state_json=next_state))
 
         out.append(Transition(
             trajectory_id=trajectory_id, step=step, state=state, state_vec=d.state_vector(state).tolist(),
@@ -169,7 +182,7 @@ async def _rollout(r: Rehearsal, trajectory_id: str, initial: dict, out: list[Tr
             thoughts={"policy": policy.value.thought, "dynamics": dynamics.value.thought,
                       "reward": reward.value.thought},
             knowledge_ids=knowledge_ids, models=models,
-            action_valid=policy.valid, state_valid=state_valid, reward_valid=reward.valid))
+            action_valid=policy.valid, state_valid=state_valid, reward_valid=combined or reward.valid))
         if terminal or not usable:
             break
         state = next_state
