@@ -43,7 +43,8 @@ def run_pipeline(domain: str, settings: Settings, book: str | None = None) -> di
     evaluation, stages["evaluate"] = _stage("evaluate", rt, run_evaluate, domain, settings,
                                             introspected["checkpoints"])
     stages["understand"].update(segments=understood["segments"], knowledge=understood["final"],
-                                rounds=understood["counts"])
+                                rounds=understood["counts"],
+                                **({"reading": understood["reading"]} if "reading" in understood else {}))
     stages["rehearse"].update({k: rehearsed[k] for k in ("transitions", "trajectories",
                                                          "trajectories_with_transitions", "valid_fraction",
                                                          "calls_per_transition")})
