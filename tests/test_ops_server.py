@@ -27,8 +27,11 @@ def server(tmp_path_factory: pytest.TempPathFactory):
 
 @contextmanager
 def _client_settings(url: str) -> Iterator[None]:
-    """PREFECT_API_URL for this process, every thread included (the gateway's loop runs on its own)."""
+    """PREFECT_API_URL for this process, every thread included (the gateway's loop runs on its own). The events
+    this process sent there are delivered before the server goes: left queued, the session's last Prefect
+    harness spent 340 s at its teardown trying to deliver them to the stopped server."""
     from prefect.context import refresh_global_settings_context
+    from prefect.events.worker import EventsWorker
 
     old = os.environ.get("PREFECT_API_URL")
     os.environ["PREFECT_API_URL"] = url
@@ -36,6 +39,7 @@ def _client_settings(url: str) -> Iterator[None]:
     try:
         yield
     finally:
+        EventsWorker.drain_all(timeout=30)
         if old is None:
             os.environ.pop("PREFECT_API_URL", None)
         else:
