@@ -52,8 +52,8 @@ def test_counts_follow_the_preset(clean_env: Path, ttt) -> None:
     tiny = estimate(Settings(preset="tiny"), ttt, FIXED)
     paper = estimate(Settings(preset="paper"), ttt, FIXED)
     t, p = _by_role(tiny), _by_role(paper)
-    assert tiny.segments == 12 < paper.segments
-    assert math.isclose(t["extract"].calls, 12 * 3 * 1.1, rel_tol=1e-6)  # one call per (segment, kind)
+    assert tiny.segments == 18 < paper.segments
+    assert math.isclose(t["extract"].calls, 18 * 3 * 1.1, rel_tol=1e-6)  # one call per (segment, kind)
     assert math.isclose(p["extract"].calls, paper.segments * 3 * 1.1, rel_tol=1e-6)
     # tiny: 8 trajectories of min(H, 3.5) steps; paper: 1500
     assert math.isclose(t["policy"].calls, 8 * 3.5 * 1.1, rel_tol=1e-6)
@@ -96,7 +96,7 @@ def test_tokens_come_from_the_filled_templates(clean_env: Path, ttt) -> None:
     four = Assumptions(episode_steps=3.5, none_rate=0.0, reask_rate=0.0)
     short = _by_role(estimate(Settings(preset="tiny"), ttt, one))["extract"]
     long = _by_role(estimate(Settings(preset="tiny"), ttt, four))["extract"]
-    assert short.calls == long.calls == 36
+    assert short.calls == long.calls == 18 * 3
     assert long.prompt_tokens > short.prompt_tokens  # contexts of up to 4 paragraphs instead of 1
     assert short.prompt_tokens / short.calls > 200  # the template alone is hundreds of tokens
 

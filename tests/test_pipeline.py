@@ -45,7 +45,7 @@ def test_summary_has_every_stages_figures(summary: dict[str, Any], tiny_run: dic
         assert figures["seconds"] > 0
     for name in ("understand", "rehearse"):
         assert stages[name]["calls"] > 0 and stages[name]["tokens"] > 0
-    assert stages["understand"]["segments"] == 12
+    assert stages["understand"]["segments"] == 18
     assert stages["rehearse"]["trajectories"] == 8 and 0 < stages["rehearse"]["valid_fraction"] <= 1
     usage = ResponseCache(tiny_run["workspace"] / "llm_cache.sqlite").usage_rows()
     assert sum(u["calls"] for u in usage if u["stage"] == "understand") == stages["understand"]["calls"]

@@ -133,7 +133,8 @@ PRESETS: dict[str, dict[str, Any]] = {
         "evaluate": {"games": 100},
     },
     "tiny": {
-        "understand": {"max_segments": 12, "max_rounds": 2},
+        # 18 paragraphs spread over the book: the fewest of the shipped book's that teach every kind
+        "understand": {"max_segments": 18, "max_rounds": 2},
         "rehearse": {"trajectories": 8, "batch_size": 4, "n_ret": 5},
         "introspect": {"n_ens": 2, "ens_epochs": 3, "steps": 200, "checkpoint_interval": 100, "hidden": 32,
                        "ens_hidden": 32},
