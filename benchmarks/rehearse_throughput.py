@@ -14,6 +14,7 @@ torch runs one thread here, so that the embeddings' CPU is all on the thread tha
 cores one thread also embeds faster than two).
 
 Run: python benchmarks/rehearse_throughput.py [--domain tictactoe] [--trajectories 100]
+     [--set rehearse.dynamics_reward=true] (any rehearse or sim setting, for the measured run)
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ from uri_core.rehearse.retrieve import Retriever
 from uri_core.rehearse.rollout import Rehearsal, rollout_batch, trajectory_ids
 from uri_core.rehearse.scope import scope_kind, scope_text
 from uri_core.schemas import KINDS
-from uri_core.settings import Settings
+from uri_core.settings import Settings, preset_for
 from uri_core.store import Store
 from uri_core.understand.aggregate import aggregate_round, piece_text, should_stop
 from uri_core.understand.extract import extract_batch
@@ -212,7 +213,7 @@ def main() -> None:
         overrides[section][field] = value
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
-        settings = Settings(home=root / "ws", preset="demo", **overrides)
+        settings = Settings(home=root / "ws", preset=preset_for(args.domain, "demo"), **overrides)
         started = time.perf_counter()
         understand_and_scope(settings, args.domain)
         print(f"setup (understand + scope, not timed): {time.perf_counter() - started:.1f} s")
