@@ -20,11 +20,11 @@ if importlib.util.find_spec("llama_cpp") is None or importlib.util.find_spec("ll
     pytest.skip("the local model is not installed (make setup-local)", allow_module_level=True)
 
 # Each call of the 135M model takes seconds on one thread, so the run is cut to the bone: one extract batch of
-# four paragraphs, two trajectories of at most two steps (one instantiation, shared), no re-asks (the small
-# model's wrong answers are kept as never valid: re-asks are the simulated provider's tests' to show), and an
-# evaluation without the LLM opponents and the behaviour policy (LLM calls on every move). About 24 calls.
+# four paragraphs, two trajectories of at most two steps (one instantiation, shared), and an evaluation without
+# the LLM opponents and the behaviour policy (LLM calls on every move). About 40 calls. The re-asks stay: without
+# them a run whose two first moves were both out of range left nothing to train on and failed.
 SMALL = {"URI_UNDERSTAND__MAX_SEGMENTS": "4", "URI_REHEARSE__TRAJECTORIES": "2", "URI_REHEARSE__BATCH_SIZE": "2",
-         "URI_REHEARSE__HORIZON": "2", "URI_MAX_REASKS": "0",
+         "URI_REHEARSE__HORIZON": "2",
          "URI_EVALUATE__GAMES": "1", "URI_EVALUATE__BEHAVIOUR_GAMES": "0",
          "URI_EVALUATE__OPPONENTS": '["random", "minimax", "minimax-noise"]'}
 
