@@ -21,8 +21,8 @@ if importlib.util.find_spec("llama_cpp") is None or importlib.util.find_spec("ll
 
 # Each call of the 135M model takes seconds on one thread, so the run is cut to the bone: one extract batch of
 # four paragraphs, two trajectories of at most two steps (one instantiation, shared), and an evaluation without
-# the LLM opponents and the behaviour policy (LLM calls on every move). The re-asks stay: without them the small
-# model's out-of-range actions left no trainable transition at all (CI, this configuration with re-asks off).
+# the LLM opponents and the behaviour policy (LLM calls on every move). About 40 calls. The re-asks stay: without
+# them a run whose two first moves were both out of range left nothing to train on and failed.
 SMALL = {"URI_UNDERSTAND__MAX_SEGMENTS": "4", "URI_REHEARSE__TRAJECTORIES": "2", "URI_REHEARSE__BATCH_SIZE": "2",
          "URI_REHEARSE__HORIZON": "2",
          "URI_EVALUATE__GAMES": "1", "URI_EVALUATE__BEHAVIOUR_GAMES": "0",
