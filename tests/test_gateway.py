@@ -81,6 +81,24 @@ def test_an_answer_rejected_every_time_comes_back_marked_invalid(make_gateway):
     assert usage_of(gw, "s")["never_valid"] == 1
 
 
+def test_format_errors_do_not_use_up_the_reasks_of_a_rejected_answer(make_gateway):
+    """A cut answer is re-asked on its own budget: the game's rejections still get their max_reasks."""
+    clean = make_gateway("clean", max_reasks=2)
+    faulty = make_gateway("faulty", sim={"malformed_rate": 0.25}, max_reasks=2)
+
+    def never(value: EchoAnswer) -> None:
+        raise AnswerRejected("never right")
+
+    msgs = [prompt(echo=str(i)) for i in range(12)]
+    want = [clean.complete(stage="s", role="policy", messages=m, response_model=EchoAnswer, check=never)
+            for m in msgs]
+    got = [faulty.complete(stage="s", role="policy", messages=m, response_model=EchoAnswer, check=never)
+           for m in msgs]
+    assert {a.value.attempt for a in want} == {2}
+    assert [a.value.attempt for a in got] == [a.value.attempt for a in want]
+    assert sum(a.attempts for a in got) > sum(a.attempts for a in want)
+
+
 # ---------------------------------------------------------------- retries
 
 def test_transient_500s_are_retried_until_the_answer_comes(make_gateway):

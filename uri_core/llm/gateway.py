@@ -247,8 +247,13 @@ class Gateway:
         messages = list(messages)
         last_value: T | None = None
         last_error = ""
-        attempts = self.settings.max_reasks + 1
-        for attempt in range(attempts):
+        # A malformed answer (cut JSON, a wrong field) and an answer the game rejects each get their own
+        # `max_reasks` re-asks: a format error does not use up the re-asks of the content, so a run with wire
+        # faults reaches the same final answers as one without.
+        format_errors = rejections = 0
+        tries = 0
+        while True:
+            tries += 1
             key = request_key(model=model, api_base=rm.api_base, messages=messages, schema=schema,
                               temperature=rm.temperature, seed=seed, prompt_version=self.settings.prompt_version,
                               extra=rm.extra, sim=self._sim_key(model))
@@ -261,6 +266,7 @@ class Gateway:
                 value = parse_answer(raw, response_model)
             except (ValidationError, ValueError) as err:
                 last_error = f"{FORMAT_ERROR}: {_short_error(err)}"
+                format_errors += 1
             else:
                 if use_cache:
                     self.cache.put(key, model=model, stage=stage, answer=raw)
@@ -270,17 +276,19 @@ class Gateway:
                         check(value)
                 except AnswerRejected as err:
                     last_error = str(err)
+                    rejections += 1
                 else:
-                    self.cache.add_usage(stage, role, model, **{"valid_first" if attempt == 0 else "valid_after_reask": 1})
-                    return Answer(value=value, valid=True, error=None, attempts=attempt + 1, model=model)
-            if attempt + 1 < attempts:
-                self.cache.add_usage(stage, role, model, reasks=1)
-                messages = [*messages, {"role": "assistant", "content": raw}, _reask_message(last_error)]
+                    self.cache.add_usage(stage, role, model, **{"valid_first" if tries == 1 else "valid_after_reask": 1})
+                    return Answer(value=value, valid=True, error=None, attempts=tries, model=model)
+            if format_errors > self.settings.max_reasks or rejections > self.settings.max_reasks:
+                break
+            self.cache.add_usage(stage, role, model, reasks=1)
+            messages = [*messages, {"role": "assistant", "content": raw}, _reask_message(last_error)]
         self.cache.add_usage(stage, role, model, never_valid=1)
         if last_value is None:
-            raise InvalidAnswerError(f"{role} answer from {model} still invalid after {attempts} tries: {last_error}",
+            raise InvalidAnswerError(f"{role} answer from {model} still invalid after {tries} tries: {last_error}",
                                      stage=stage, request_key=key)
-        return Answer(value=last_value, valid=False, error=last_error, attempts=attempts, model=model)
+        return Answer(value=last_value, valid=False, error=last_error, attempts=tries, model=model)
 
     def complete(self, **kwargs: Any) -> Answer:
         return self.run(self.acomplete(**kwargs))
