@@ -12,9 +12,8 @@ import pytest
 
 from envs.football import FootballDomain
 from envs.football import state as S
-from envs.football.knowledge import rule_names
 from envs.football.rules import RuleBasedAI, View, ZoneRuleBasedAI, decide, overrides
-from envs.football.sim import FootballResponder, goal_probability, simulate
+from envs.football.sim import FootballResponder, imagine
 from uri_core.domain import IllegalAction, InvalidState, SimInfo, load_domain
 from uri_core.llm.sim import SimRequest, parse_request
 from uri_core.prompts import build
@@ -72,7 +71,7 @@ def test_check_action_and_next_state_name_what_is_wrong():
     DOMAIN.check_action(st, 18)
     with pytest.raises(IllegalAction, match="0..18"):
         DOMAIN.check_action(st, 19)
-    nxt, _ = simulate(st, 5, random.Random(0))
+    nxt, _ = imagine(st, 5, [], random.Random(0))
     assert DOMAIN.check_next_state(st, 5, nxt)["step"] == 296
     bad = copy.deepcopy(nxt)
     bad["player_3"]["zone"] = [bad["player_3"]["zone"][0] + 3, bad["player_3"]["zone"][1]]
@@ -119,7 +118,9 @@ def _ask(role, kind=None, sim=QUIET, seed=0, **sections):
 def test_extract_reads_only_what_the_text_teaches():
     shoot = "Shoot when you are in the opponent's penalty area with the ball."
     got = _ask("extract", "policy", text=shoot)
-    assert got["status"] == "knowledge" and rule_names(got["snippets"][0]["code"]) == ["shoot_in_box"]
+    assert got["status"] == "knowledge" and len(got["snippets"]) == 1
+    assert "in_opponent_box(my_zone(obs))" in got["snippets"][0]["code"] and "return action_shot" in \
+        got["snippets"][0]["code"]
     assert _ask("extract", "dynamics", text=shoot)["status"] == "none"
     assert _ask("extract", "policy", text="The first clubs were founded in England.")["status"] == "none"
     assert _ask("extract", "policy", text="The corner routine goes as follows:")["status"] == "more"
@@ -130,8 +131,9 @@ def test_policy_applies_only_the_rules_it_is_given():
                   left_team=np.array(raw_obs()["left_team"][:9].tolist() + [[0.85, 0.0], [0.3, 0.1]]))
     st = S.from_raw(obs)
     assert st["ball_ownership_player"] == 9 and S.in_penalty_area(st["player_9"]["zone"], "Right")
-    code = _ask("instantiate", "policy", knowledge=json.dumps([{"id": "a", "title": "shoot",
-                "code": "# rule: shoot_in_box\n..."}]), observation="", state_json=json.dumps(st))["code"]
+    snippets = _ask("extract", "policy", text="Shoot when you are in the opponent's penalty area with the ball.")
+    code = _ask("instantiate", "policy", knowledge=json.dumps([{"id": "a", **snippets["snippets"][0]}]),
+                observation="", state_json=json.dumps(st))["code"]
     shots = [_ask("policy", "policy", seed=s, knowledge=code, observation="", state_json=json.dumps(st),
                   legal_actions="[]")["action"] for s in range(10)]
     assert shots == [12] * 10
@@ -152,9 +154,13 @@ def test_dynamics_and_reward():
     nxt = DOMAIN.check_next_state(st, 5, ans["next_state"])
     assert nxt["player_1"]["zone"] == [st["player_1"]["zone"][0] + 1, st["player_1"]["zone"][1]]
     assert nxt["ball_zone"] == nxt["player_1"]["zone"] and "Right" in nxt["sticky_actions"]
-    reward = _ask("reward", "reward", knowledge="", observation="", state_json=json.dumps(st), action="5",
-                  next_state_json=json.dumps(nxt))["reward"]
-    assert reward == 1.0                                          # advanced with the ball
+    gained = _ask("extract", "reward", text="Each zone gained towards the opponent's goal with the ball still in the "
+                  "team's possession is encouraging behaviour.")["snippets"]
+    reward = _ask("reward", "reward", knowledge=json.dumps(gained), observation="", state_json=json.dumps(st),
+                  action="5", next_state_json=json.dumps(nxt))["reward"]
+    assert reward == 1.0                                          # advanced with the ball, as the knowledge rewards
+    assert _ask("reward", "reward", knowledge="", observation="", state_json=json.dumps(st), action="5",
+                next_state_json=json.dumps(nxt))["reward"] == 0.0  # no reward knowledge: no reward
     noisy = SimSettings(dynamics_error_rate=1.0)
     errors = 0
     for s in range(20):
@@ -174,15 +180,6 @@ def test_dynamics_and_reward():
     judged = _ask("reward", "reward", knowledge="", observation="", state_json=json.dumps(st), action="5",
                   next_state_json=json.dumps(broken))
     assert judged["reward"] == 0.0 and "cannot happen" in judged["thought"]
-    assert goal_probability([20, 6]) > goal_probability([17, 6]) > goal_probability([17, 1])
-
-
-def test_shots_score_at_the_expected_rate():
-    st = S.from_raw(raw_obs(ball=np.array([0.92, 0.0, 0.1]), ball_owned_team=0, ball_owned_player=9,
-                            left_team=np.array(raw_obs()["left_team"][:9].tolist() + [[0.92, 0.0], [0.3, 0.1]])))
-    goals = sum(simulate(st, 12, random.Random(s))[0]["score"][0] == 2 for s in range(2000))
-    p = goal_probability(st["player_9"]["zone"])
-    assert abs(goals / 2000 - p) < 0.04
 
 
 def test_rule_based_ai_and_override():
@@ -203,6 +200,36 @@ def test_rule_based_ai_and_override():
     assert overrides(normal)
     far = S.from_raw(raw_obs(ball=np.array([-0.9, 0.3, 0.0]), ball_owned_team=1, ball_owned_player=0))
     assert not overrides(far)
+
+
+def _zone_state(active_zone, ball_zone, ownership, mode="Normal") -> dict:
+    """A compact state with the active player 9 at `active_zone` and the ball at `ball_zone`, owned by nobody
+    (0), us (1: player 4 holds it there) or them (2: player 15 holds it there)."""
+    st = S.from_raw(raw_obs())
+    st["player_9"]["zone"] = list(active_zone)
+    owner = {0: -1, 1: 4, 2: 15}[ownership]
+    if owner >= 0:
+        st[f"player_{owner}"]["zone"] = list(ball_zone)
+    st.update(active_player=9, ball_zone=list(ball_zone), ball_ownership=ownership, ball_ownership_player=owner,
+              game_mode=mode)
+    return S.canonical(st)
+
+
+@pytest.mark.parametrize(("active", "ball", "ownership", "mode", "fires"), [
+    ((10, 6), (10, 6), 0, "Normal", True),        # a loose ball in his zone
+    ((10, 6), (11, 7), 2, "Normal", True),        # theirs, one zone away diagonally (Chebyshev 1)
+    ((10, 6), (9, 6), 0, "Normal", True),
+    ((10, 6), (11, 6), 1, "Normal", False),       # ours in an adjacent zone: no override
+    ((10, 6), (10, 6), 1, "Normal", False),       # ours in his own zone
+    ((10, 6), (12, 6), 2, "Normal", False),       # theirs at Chebyshev distance exactly 2: no override
+    ((10, 6), (12, 8), 0, "Normal", False),       # loose at distance exactly 2
+    ((10, 6), (12, 7), 2, "Normal", False),
+    ((10, 6), (18, 2), 1, "Corner", True),        # any set piece, wherever the ball is and whoever has it
+    ((3, 3), (15, 9), 2, "FreeKick", True),
+    ((10, 6), (10, 6), 1, "KickOff", True),
+])
+def test_override_fires_exactly_on_the_b3_conditions(active, ball, ownership, mode, fires):
+    assert overrides(_zone_state(active, ball, ownership, mode)) is fires
 
 
 def _carrier_at(x: float, y: float, opponent: tuple[float, float] | None = None) -> dict:

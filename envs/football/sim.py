@@ -1,10 +1,29 @@
-"""The simulated LLM for football: every role answered from the prompt's tagged sections only.
+"""The simulated LLM for football: a reader and an interpreter, and nothing more.
 
-Understanding detects what a paragraph teaches (envs.football.knowledge); the policy applies only the
-rules named in the knowledge it is handed; dynamics play the match at zone level (players move a zone a
-step in their direction, the owner carries the ball, passes go to the teammate nearest the passer's
-direction, shots score with a probability falling with distance and angle, nearby opponents may intercept
-or tackle); rewards follow the paper's -2..2 scale. Error and fault rates come from SimSettings.
+Every role answers from its prompt's sections only. Extraction reads the book text with the reader
+(envs/football/reading.py); every other role runs the pseudocode it is handed over the perception
+primitives (envs/football/primitives.py). Policy rules are `rule(obs)`, dynamics and reward rules
+`rule(obs, action, nxt)`. Every random choice draws from the request's `rng`.
+
+What the simulator knows of football is the primitives and the mechanics that sim_info states: a step is
+1.8 s; every player moves one zone a step in his direction and a movement action sets the active player's;
+the owner carries the ball; a loose ball rolls one zone a step in its direction and a player in its zone takes
+it; a pass goes to a teammate in the passer's direction; a shot goes in or the defending goalkeeper has the
+ball; after a goal play restarts at the centre spot with a kick-off; the match ends at step 3000. It knows
+nothing of the rule-based AI or of GRF's opponents: the opponents keep running in their direction and never
+shoot. The dynamics knowledge decides, where it speaks:
+
+| part of the step | the knowledge's answer | where the book is silent (uninformed default) |
+|---|---|---|
+| who receives a pass | `pass_to(player)` | any teammate within 90 degrees of the passer's direction, uniformly (any teammate if none) |
+| whether a pass is cut out | `intercepted(chance)`, by the opponent nearest the receiver | never |
+| whether a shot goes in | `goal_chance(chance)` | one time in ten, wherever it is taken |
+| whether our carrier loses a contested ball | `loses_ball(chance)` | a coin flip each step an opponent shares his zone |
+| whether a slide wins the ball | `wins_ball(chance)` | a coin flip when the slider is in the carrier's zone or on his path |
+| the restart after a goal | `restart(mode)` and `kickoff_by('conceding')` | a kick-off at the centre spot (sim_info), the ball loose there |
+
+Any other contest for the ball (our player entering an opposing carrier's zone) is the same coin flip. The
+reward comes from the reward knowledge alone: no rule that applies, no reward (0).
 """
 
 from __future__ import annotations
@@ -13,10 +32,11 @@ import copy
 import math
 import random
 import re
+from dataclasses import dataclass
 from typing import Any
 
-from envs.football import knowledge as K
-from envs.football.rules import RULES, View
+from envs.football import primitives as P
+from envs.football.reading import FootballGrammar
 from envs.football.state import (
     ACTION_DIRECTION,
     ACTION_NAMES,
@@ -28,15 +48,356 @@ from envs.football.state import (
     STICKY_OF_DIRECTION,
     canonical,
     game_time,
-    in_penalty_area,
 )
 from uri_core.domain import InvalidState
 from uri_core.llm.sim import SimRequest
 from uri_core.settings import SimSettings
+from uri_core.sim import reader
+from uri_core.sim.describe import describe
+from uri_core.sim.pseudocode import Interpreter, frozen
+from uri_core.sim.rules import (
+    Effects,
+    bind_composers,
+    choose,
+    compose,
+    expand,
+    first_value,
+    knowledge_codes,
+    merge,
+    rng_choice,
+    runnable,
+)
 
 _CONTINUES = re.compile(r"(:|as follows\.?|the following\.?)\s*$", re.IGNORECASE)
-_RULE_BY_NAME = {r.name: r for r in RULES}
+GRAMMAR = FootballGrammar()
+PARAMS = {"policy": ("obs",), "dynamics": ("obs", "action", "nxt"), "reward": ("obs", "action", "nxt")}
 _DIRECTION_STICKY = set(STICKY_OF_DIRECTION.values())
+DEFAULT_SHOT = 0.1      # an uninformed guess at a shot's chance
+DEFAULT_DUEL = 0.5      # a contested ball changes hands with a coin flip's chance
+
+
+# ------------------------------------------------------------------ what dynamics rules answer
+
+@dataclass(frozen=True)
+class PassTo:
+    player: int | None
+
+
+@dataclass(frozen=True)
+class Intercepted:
+    chance: float
+
+
+@dataclass(frozen=True)
+class GoalChance:
+    chance: float
+
+
+@dataclass(frozen=True)
+class LosesBall:
+    chance: float
+
+
+@dataclass(frozen=True)
+class WinsBall:
+    chance: float
+
+
+@dataclass(frozen=True)
+class Restart:
+    mode: str
+
+
+@dataclass(frozen=True)
+class KickoffBy:
+    team: str
+
+
+def interpreter(rng: random.Random, effects: Effects) -> Interpreter:
+    table = bind_composers(P.table())
+    table.update(choice=rng_choice(rng), avoid=effects.avoid, pass_to=PassTo, intercepted=Intercepted,
+                 goal_chance=GoalChance, loses_ball=LosesBall, wins_ball=WinsBall, restart=Restart,
+                 kickoff_by=KickoffBy)
+    return Interpreter(table)
+
+
+def _is_action(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and 0 <= value < N_ACTIONS
+
+
+def policy_action(codes: list[str], state: dict[str, Any], rng: random.Random, main: str = "policy") -> tuple[int, str]:
+    """The action the knowledge gives (the first proposal no rule avoids), else a uniform action among those
+    it does not avoid; and a sentence saying which."""
+    effects = Effects()
+    interp = interpreter(rng, effects)
+    obs = frozen(state)
+    rules = expand(runnable(codes, interp, main), (obs,), main)
+    action = choose(rules, (obs,), effects, allowed=_is_action)
+    if action is not None:
+        return action, f"The knowledge plays action_{ACTION_NAMES[action]}."
+    free = [a for a in range(N_ACTIONS) if a not in effects.avoided] or list(range(N_ACTIONS))
+    said = f", avoiding {sorted(set(effects.avoided))}" if effects.avoided else ""
+    return rng.choice(free), f"No rule of the knowledge proposes an action here; any action{said}."
+
+
+class Imagination:
+    """The dynamics rules of one request, asked about one part of the step at a time."""
+
+    def __init__(self, codes: list[str], state: dict[str, Any], action: int, rng: random.Random) -> None:
+        self.obs, self.action, self.rng = frozen(state), action, rng
+        self.effects = Effects()
+        interp = interpreter(rng, self.effects)
+        self.rules = expand(runnable(codes, interp, "dynamics"), (self.obs, action, self.obs), "dynamics")
+
+    def ask(self, kind: type, nxt: dict[str, Any]) -> Any:
+        return first_value(self.rules, (self.obs, self.action, frozen(nxt)), accept=lambda v: isinstance(v, kind))
+
+    def chance(self, kind: type, nxt: dict[str, Any], default: float) -> tuple[float, bool]:
+        said = self.ask(kind, nxt)
+        if said is None or not isinstance(said.chance, int | float):
+            return default, False
+        return min(max(float(said.chance), 0.0), 1.0), True
+
+
+# ------------------------------------------------------------------ the mechanics sim_info states
+
+def _clip(zone: list[int]) -> list[int]:
+    return [min(max(zone[0], 1), N_ZONES_X), min(max(zone[1], 1), N_ZONES_Y)]
+
+
+def _step_zone(zone: list[int], direction: str) -> list[int]:
+    dx, dy = DIRECTION_STEP[direction]
+    return _clip([zone[0] + dx, zone[1] + dy])
+
+
+def _in_direction(state: dict[str, Any], passer: int) -> list[int]:
+    """The passer's teammates within 90 degrees of his direction (all of them if he faces none)."""
+    mates = [i for i in range(11) if i != passer]
+    dx, dy = DIRECTION_STEP[state[f"player_{passer}"]["direction"]]
+    if dx == dy == 0:
+        return mates
+    here = state[f"player_{passer}"]["zone"]
+    ahead = [i for i in mates if (state[f"player_{i}"]["zone"][0] - here[0]) * dx * P.ZONE_X_M
+             + (state[f"player_{i}"]["zone"][1] - here[1]) * dy * P.ZONE_Y_M > 0]
+    return ahead or mates
+
+
+def _keeper(state: dict[str, Any], team: str) -> int:
+    players = range(11, 22) if team == "Right" else range(11)
+    return next((i for i in players if state[f"player_{i}"]["role"] == "Goalkeeper"), players[0])
+
+
+def _give(nxt: dict[str, Any], player: int) -> None:
+    nxt.update(ball_ownership=1 if player < 11 else 2, ball_ownership_player=player,
+               ball_zone=list(nxt[f"player_{player}"]["zone"]))
+
+
+def _sticky(state: dict[str, Any], nxt: dict[str, Any], action: int) -> None:
+    me = nxt[f"player_{state['active_player']}"]
+    sticky = list(state["sticky_actions"])
+    if action in ACTION_DIRECTION:
+        me["direction"] = ACTION_DIRECTION[action]
+        sticky = [s for s in sticky if s not in _DIRECTION_STICKY] + [STICKY_OF_DIRECTION[me["direction"]]]
+    elif action == 14:
+        me["direction"] = "none"
+        sticky = [s for s in sticky if s not in _DIRECTION_STICKY]
+    elif action in (13, 15, 17, 18):
+        name = "Sprint" if action in (13, 15) else "Dribble"
+        sticky = [s for s in sticky if s != name] + ([name] if action in (13, 17) else [])
+    nxt["sticky_actions"] = sticky
+
+
+def imagine(state: dict[str, Any], action: int, codes: list[str], rng: random.Random) -> tuple[dict[str, Any], str]:
+    """The imagined zone-level step: the next state and a sentence saying what happened and who decided it."""
+    know = Imagination(codes, state, action, rng)
+    nxt = copy.deepcopy(state)
+    nxt["step"] = state["step"] + 1
+    nxt["time"] = game_time(nxt["step"])
+    nxt["game_mode"] = "Normal"
+    _sticky(state, nxt, action)
+    active, owner = state["active_player"], state["ball_ownership_player"]
+    story = f"action_{ACTION_NAMES[action]}"
+    if owner == active and P.is_pass(action):
+        return _pass(state, nxt, know, story)
+    if owner == active and P.is_shot(action):
+        return _shot(state, nxt, know, story)
+
+    for i in range(22):
+        p = nxt[f"player_{i}"]
+        p["zone"] = _step_zone(p["zone"], p["direction"])
+    if owner >= 0:
+        nxt["ball_zone"] = list(nxt[f"player_{owner}"]["zone"])
+        nxt["ball_direction"] = nxt[f"player_{owner}"]["direction"]
+    else:
+        nxt["ball_zone"] = _step_zone(state["ball_zone"], state["ball_direction"])
+        here = [i for i in range(22) if nxt[f"player_{i}"]["zone"] == nxt["ball_zone"]]
+        if here:
+            taker = rng.choice(here)
+            _give(nxt, taker)
+            if taker < 11:
+                nxt["active_player"] = taker
+            story += f"; player {taker} takes the loose ball"
+    story += _contest(state, nxt, know)
+    return _finish(nxt), story
+
+
+def _pass(state: dict[str, Any], nxt: dict[str, Any], know: Imagination, story: str) -> tuple[dict[str, Any], str]:
+    active = state["active_player"]
+    said = know.ask(PassTo, nxt)
+    if said is not None and isinstance(said.player, int) and 0 <= said.player < 11 and said.player != active:
+        receiver, how = said.player, "as the knowledge says"
+    else:
+        receiver, how = know.rng.choice(_in_direction(state, active)), "a teammate in his direction (uninformed)"
+    _give(nxt, receiver)
+    nxt["active_player"] = receiver
+    chance, stated = know.chance(Intercepted, nxt, 0.0)
+    if know.rng.random() < chance:
+        thief = P.nearest_opponent(frozen(nxt), nxt[f"player_{receiver}"]["zone"])
+        _give(nxt, thief)
+        nxt["ball_zone"] = list(nxt[f"player_{thief}"]["zone"])
+        nxt["active_player"] = active
+        return _finish(nxt), story + f": the pass to player {receiver} ({how}) is cut out by player {thief} " \
+                                     f"(chance {chance:.2f} from the knowledge)"
+    said_cut = f", not cut out (chance {chance:.2f})" if stated else ""
+    return _finish(nxt), story + f": the pass reaches player {receiver} ({how}){said_cut}"
+
+
+def _shot(state: dict[str, Any], nxt: dict[str, Any], know: Imagination, story: str) -> tuple[dict[str, Any], str]:
+    chance, stated = know.chance(GoalChance, nxt, DEFAULT_SHOT)
+    source = "the knowledge" if stated else "an uninformed guess"
+    if know.rng.random() < chance:
+        nxt["score"] = [state["score"][0] + 1, state["score"][1]]
+        return _finish(_restart(nxt, know, conceding="Right")), story + \
+            f": goal (chance {chance:.2f} from {source})"
+    _give(nxt, _keeper(nxt, "Right"))
+    return _finish(nxt), story + f": no goal (chance {chance:.2f} from {source}); the goalkeeper has the ball"
+
+
+def _restart(nxt: dict[str, Any], know: Imagination, conceding: str) -> dict[str, Any]:
+    said = know.ask(Restart, nxt)
+    mode = said.mode if said is not None and said.mode in ("KickOff", "Normal") else "KickOff"
+    nxt.update(game_mode=mode, ball_zone=list(P.CENTRE_SPOT), ball_direction="none", ball_ownership=0,
+               ball_ownership_player=-1)
+    by = know.ask(KickoffBy, nxt)
+    if by is not None and by.team in ("conceding", "scoring"):
+        team = conceding if by.team == "conceding" else ("Left" if conceding == "Right" else "Right")
+        players = range(11) if team == "Left" else range(11, 22)
+        taker = min(players, key=lambda i: (P.distance(nxt[f"player_{i}"]["zone"], P.CENTRE_SPOT), i))
+        nxt[f"player_{taker}"]["zone"] = list(P.CENTRE_SPOT)
+        _give(nxt, taker)
+        if taker < 11:
+            nxt["active_player"] = taker
+    return nxt
+
+
+def _contest(state: dict[str, Any], nxt: dict[str, Any], know: Imagination) -> str:
+    """A ball whose owner shares his zone with players of the other team may change hands."""
+    owner = nxt["ball_ownership_player"]
+    if owner < 0:
+        return ""
+    zone = nxt[f"player_{owner}"]["zone"]
+    ours = owner < 11
+    rivals = [i for i in (range(11, 22) if ours else range(11)) if nxt[f"player_{i}"]["zone"] == zone]
+    active = state["active_player"]
+    sliding = not ours and know.action == 16 and P.on_ball_path(frozen(state))
+    if sliding and active not in rivals:
+        rivals.append(active)
+    if not rivals:
+        return ""
+    if ours and owner == nxt["active_player"]:
+        chance, stated = know.chance(LosesBall, nxt, DEFAULT_DUEL)
+    elif sliding:
+        chance, stated = know.chance(WinsBall, nxt, DEFAULT_DUEL)
+    else:
+        chance, stated = DEFAULT_DUEL, False
+    if know.rng.random() >= chance:
+        return ""
+    winner = active if sliding else know.rng.choice(rivals)
+    _give(nxt, winner)
+    if winner < 11:
+        nxt["active_player"] = winner
+    source = "the knowledge" if stated else "a coin flip"
+    return f"; player {winner} wins the ball from player {owner} (chance {chance:.2f} from {source})"
+
+
+def _finish(nxt: dict[str, Any]) -> dict[str, Any]:
+    nxt["active_player_role"] = nxt[f"player_{nxt['active_player']}"]["role"]
+    return canonical(nxt)
+
+
+def _corrupt(nxt: dict[str, Any], rng: random.Random) -> tuple[dict[str, Any], str]:
+    bad = copy.deepcopy(nxt)
+    kind = rng.choice(["teleport", "ball_off_owner", "wrong_step"])
+    if kind == "teleport":
+        i = rng.randrange(22)
+        z = bad[f"player_{i}"]["zone"]
+        bad[f"player_{i}"]["zone"] = [z[0] + 3 if z[0] <= 17 else z[0] - 3, z[1]]
+    elif kind == "ball_off_owner" and bad["ball_ownership_player"] >= 0:
+        z = bad["ball_zone"]
+        bad["ball_zone"] = [z[0], z[1] + 2 if z[1] <= 10 else z[1] - 2]
+    else:
+        bad["step"] = bad["step"] + rng.choice([0, 2])
+    return bad, kind
+
+
+# ------------------------------------------------------------------ code in words, for the scope role
+GLOSSARY: tuple[tuple[str, str], ...] = (
+    (r"\bnot i_have_ball\(obs\)", "the active player does not have the ball"),
+    (r"\bi_have_ball\(obs\)", "the active player has the ball"),
+    (r"\bnot we_have_ball\(obs\)", "the Left team does not have the ball"),
+    (r"\bteammate_has_ball\(obs\)", "a Left teammate has the ball"),
+    (r"\bwe_have_ball\(obs\)", "the Left team has the ball"),
+    (r"\bnot they_have_ball\(obs\)", "the Right team does not have the ball"),
+    (r"\bthey_have_ball\(obs\)", "the Right team has the ball"),
+    (r"\bball_is_loose\(obs\)", "the ball is loose"),
+    (r"game_mode\(obs\) == '(\w+)'", r"game mode \1"), (r"game_mode\(obs\) in \(([^)]*)\)", r"game mode one of \1"),
+    (r"game_mode\(obs\) != 'Normal'", "a set piece"),
+    (r"my_role\(obs\) == '(\w+)'", r"the active player is a \1"),
+    (r"my_role\(obs\) in \(([^)]*)\)", r"the active player's role is one of \1"),
+    (r"in_own_half\(my_zone\(obs\)\)", "in his own half (x 1-10)"),
+    (r"in_opponent_half\(my_zone\(obs\)\)", "in the opponent's half (x 11-20)"),
+    (r"not in_opponent_box\(my_zone\(obs\)\)", "outside the opponent's penalty area"),
+    (r"in_opponent_box\(my_zone\(obs\)\)", "in the opponent's penalty area (x 18-20, y 4-8)"),
+    (r"in_own_box\(my_zone\(obs\)\)", "in his own penalty area (x 1-2, y 4-8)"),
+    (r"near_opponent_box\(my_zone\(obs\)\)", "near the opponent's box (x 17-20, y 3-9)"),
+    (r"near_own_box\((?:my_zone\(obs\)|ball_zone\(nxt\))\)", "near his own box"),
+    (r"in_front_of_goal\(my_zone\(obs\)\)", "in front of the opponent's goal"),
+    (r"on_wing\(my_zone\(obs\)\)", "on a wing (y 1-3 or 10-12)"),
+    (r"distance_to_goal\(my_zone\(obs\)\) <= (\d+)", r"within \1 m of the opponent's goal"),
+    (r"distance_to_goal\(my_zone\(obs\)\) > (\d+)", r"more than \1 m from the opponent's goal"),
+    (r"opponents_near\(obs\) >= 2", "two opponents within a zone"),
+    (r"opponents_near\(obs\) >= 1", "an opponent within a zone"), (r"opponents_near\(obs\) == 0", "no opponent near"),
+    (r"not space_ahead\(obs\)", "no space ahead"), (r"space_ahead\(obs\)", "space ahead"),
+    (r"on_ball_path\(obs\)", "on the ball carrier's path"),
+    (r"score_difference\(obs\) > 0", "the Left team leads"), (r"score_difference\(obs\) < 0", "the Left team trails"),
+    (r"minute\(obs\) >= 75", "late in the match"), (r"not sprinting\(obs\)", "not sprinting"),
+    (r"sprinting\(obs\)", "sprinting"), (r"dribbling\(obs\)", "dribbling"),
+    (r"move_towards\(obs, OPPONENT_GOAL\)", "run towards the opponent's goal"),
+    (r"move_towards\(obs, OWN_GOAL\)", "run back towards his own goal"),
+    (r"move_towards\(obs, ball_zone\(obs\)\)", "run to the ball"),
+    (r"move_towards\(obs, \[ball_zone\(obs\)\[0\] \+ 2, my_zone\(obs\)\[1\]\]\)", "run ahead of the ball in support"),
+    (r"move_towards\(obs, \[ball_zone\(obs\)\[0\] - 1, ball_zone\(obs\)\[1\]\]\)", "get goal-side of the ball"),
+    (r"move_towards\(obs, \[my_zone\(obs\)\[0\] \+ 1, 6\]\)", "cut inside towards the centre"),
+    (r"move_towards\(obs, \[my_zone\(obs\)\[0\] \+ 1, my_zone\(obs\)\[1\]\]\)", "move up one zone"),
+    (r"move_towards\(obs, zone_of\(obs, nearest_opponent\(obs\)\)\)", "mark the nearest opponent"),
+    (r"\bavoid\(action_(\w+)\)", r"never \1"), (r"\baction_(\w+)", r"\1"),
+    (r"is_shot\(action\)", "a shot"), (r"is_pass\(action\)", "a pass"), (r"action == (\w+)", r"the action \1"),
+    (r"scored\(obs, nxt\)", "the Left team scores"), (r"conceded\(obs, nxt\)", "the Right team scores"),
+    (r"lost_ball\(obs, nxt\)", "the Left team loses the ball"), (r"won_ball\(obs, nxt\)", "the Left team wins the ball"),
+    (r"gained_ground\(obs, nxt\)", "the Left team advances with the ball"),
+    (r"pass_to\(teammate_in_direction\([^)]*\)\)", "the pass goes to the teammate nearest the passer's direction"),
+    (r"intercepted\(([\d.]+)\)", r"the pass is cut out with chance \1"),
+    (r"goal_chance\(([^()]*(?:\([^()]*\([^()]*\)[^()]*\)[^()]*)*)\)", r"the shot scores with chance \1"),
+    (r"loses_ball\(([\d.]+)\)", r"the carrier loses the ball with chance \1"),
+    (r"wins_ball\(([\d.]+)\)", r"the slide wins the ball with chance \1"),
+    (r"restart\('(\w+)'\)", r"play restarts with a \1"), (r"kickoff_by\('(\w+)'\)", r"the \1 team kicks off"),
+    (r"opponents_near\(nxt, ball_zone\(nxt\)\) >= (\d)", r"\1 or more opponents within a zone of the receiver"),
+    (r"in_opponent_half\(ball_zone\(nxt\)\)", "the ball ends in the opponent's half"),
+)
+_FIELDS = (("game_mode", "game_mode"), ("have_ball", "ball_ownership"), ("ball_is_loose", "ball_ownership"),
+           ("my_zone", "active_player_zone"), ("my_role", "active_player_role"), ("ball_zone", "ball_zone"),
+           ("opponents_near", "nearest opponents"), ("space_ahead", "nearest opponents"), ("score", "score"),
+           ("minute", "time"), ("sprinting", "sticky_actions"), ("dribbling", "sticky_actions"))
 
 
 def _state(request: SimRequest, tag: str = "state_json") -> dict[str, Any]:
@@ -56,191 +417,9 @@ def _action(request: SimRequest) -> int:
     return int(found.group())
 
 
-def apply_rules(names: list[str], state: dict[str, Any]) -> tuple[int, str] | None:
-    """The first of the named policy rules whose situation fits, in the order given."""
-    view = View.from_state(state)
-    for name in names:
-        rule = _RULE_BY_NAME.get(name)
-        if rule is not None and rule.when(view):
-            return rule.then(view), name
-    return None
-
-
-# ---------------------------------------------------------------------------------- zone-level dynamics
-
-def _clip(zone: list[int]) -> list[int]:
-    return [min(max(zone[0], 1), N_ZONES_X), min(max(zone[1], 1), N_ZONES_Y)]
-
-
-def _step_zone(zone: list[int], direction: str) -> list[int]:
-    dx, dy = DIRECTION_STEP[direction]
-    return _clip([zone[0] + dx, zone[1] + dy])
-
-
-def _cheb(a: list[int], b: list[int]) -> int:
-    return max(abs(a[0] - b[0]), abs(a[1] - b[1]))
-
-
-def goal_probability(zone: list[int], attacking_right: bool = True) -> float:
-    """Falls with the distance (in metres: 6 m a zone in x, 7.5 m in y) and with the angle off the goal line."""
-    gx = N_ZONES_X + 0.5 if attacking_right else 0.5
-    dx, dy = abs(gx - zone[0]) * 6.0, abs(6.5 - zone[1]) * 7.5
-    dist = math.hypot(dx, dy)
-    angle = math.atan2(dy, max(dx, 1e-6))
-    return 0.45 * math.exp(-dist / 14.0) * max(math.cos(angle), 0.0)
-
-
-def _receiver(state: dict[str, Any], passer: int, direction: str) -> int:
-    me = state[f"player_{passer}"]["zone"]
-    dx, dy = DIRECTION_STEP[direction if direction != "none" else "east"]
-    best, best_score = passer, math.inf
-    for i in range(11):
-        if i == passer:
-            continue
-        z = state[f"player_{i}"]["zone"]
-        vx, vy = z[0] - me[0], z[1] - me[1]
-        dist = math.hypot(vx, vy) or 1e-6
-        cos = (vx * dx + vy * dy) / (dist * math.hypot(dx, dy))
-        score = dist * (2.0 - cos) if cos > 0 else dist * 10
-        if score < best_score:
-            best, best_score = i, score
-    return best
-
-
-def _kickoff(nxt: dict[str, Any], conceding_left: bool) -> None:
-    nxt.update(game_mode="KickOff", ball_zone=[10, 6], ball_direction="none", ball_ownership=0,
-               ball_ownership_player=-1)
-    taker = 21 if not conceding_left else 10  # a forward of the team that conceded restarts
-    nxt[f"player_{taker}"]["zone"] = [10, 6]
-
-
-def simulate(state: dict[str, Any], action: int, rng: random.Random) -> tuple[dict[str, Any], str]:
-    """The true zone-level step: the next state and a sentence saying what happened."""
-    nxt = copy.deepcopy(state)
-    nxt["step"] = state["step"] + 1
-    nxt["time"] = game_time(nxt["step"])
-    active = state["active_player"]
-    me = nxt[f"player_{active}"]
-    sticky = list(state["sticky_actions"])
-    story = f"action {ACTION_NAMES[action]}"
-    if action in ACTION_DIRECTION:
-        me["direction"] = ACTION_DIRECTION[action]
-        sticky = [s for s in sticky if s not in _DIRECTION_STICKY] + [STICKY_OF_DIRECTION[me["direction"]]]
-    elif action == 14:
-        me["direction"] = "none"
-        sticky = [s for s in sticky if s not in _DIRECTION_STICKY]
-    elif action in (13, 15, 17, 18):
-        name = "Sprint" if action in (13, 15) else "Dribble"
-        sticky = [s for s in sticky if s != name] + ([name] if action in (13, 17) else [])
-    nxt["sticky_actions"] = sticky
-    nxt["game_mode"] = "Normal"
-    owner = state["ball_ownership_player"]
-
-    if owner == active and action in (9, 10, 11):
-        receiver = _receiver(state, active, me["direction"])
-        rz = state[f"player_{receiver}"]["zone"]
-        near = [i for i in range(11, 22) if _cheb(state[f"player_{i}"]["zone"], rz) <= 1]
-        per = {9: 0.25, 10: 0.15, 11: 0.2}[action]
-        if near and rng.random() < min(0.8, per * len(near)):
-            thief = rng.choice(near)
-            nxt.update(ball_ownership=2, ball_ownership_player=thief, ball_zone=list(state[f"player_{thief}"]["zone"]))
-            story += f": the pass to player {receiver} is intercepted by player {thief}"
-        else:
-            nxt.update(ball_ownership=1, ball_ownership_player=receiver, ball_zone=list(rz), active_player=receiver)
-            story += f": the pass reaches player {receiver}"
-        return _finish(state, nxt), story
-    if owner == active and action == 12:
-        p = goal_probability(me["zone"])
-        if rng.random() < p:
-            nxt["score"] = [state["score"][0] + 1, state["score"][1]]
-            _kickoff(nxt, conceding_left=False)
-            return _finish(state, nxt), story + f": goal (chance {p:.2f})"
-        keeper = 11
-        nxt.update(ball_ownership=2, ball_ownership_player=keeper, ball_zone=list(nxt[f"player_{keeper}"]["zone"]),
-                   game_mode="GoalKick" if rng.random() < 0.5 else "Normal")
-        return _finish(state, nxt), story + f": no goal (chance {p:.2f}), the keeper has the ball"
-
-    # everybody moves one zone in his direction; the right team's owner runs at the left goal
-    for i in range(22):
-        p = nxt[f"player_{i}"]
-        if i == owner and i >= 11:
-            p["direction"] = rng.choice(["west", "west", "northwest", "southwest"])
-        p["zone"] = _step_zone(p["zone"], p["direction"])
-    if owner >= 0:
-        nxt["ball_zone"] = list(nxt[f"player_{owner}"]["zone"])
-        nxt["ball_direction"] = nxt[f"player_{owner}"]["direction"]
-    else:
-        nxt["ball_zone"] = _step_zone(state["ball_zone"], state["ball_direction"])
-        here = [i for i in range(22) if nxt[f"player_{i}"]["zone"] == nxt["ball_zone"]]
-        if here:
-            taker = active if active in here else rng.choice(here)
-            team = 1 if taker < 11 else 2
-            nxt.update(ball_ownership=team, ball_ownership_player=taker,
-                       ball_zone=list(nxt[f"player_{taker}"]["zone"]))
-            story += f"; player {taker} picks up the loose ball"
-    owner = nxt["ball_ownership_player"]
-    if owner == active:
-        rivals = [i for i in range(11, 22) if nxt[f"player_{i}"]["zone"] == me["zone"]]
-        chance = 0.15 if "Dribble" in sticky else 0.3
-        if rivals and rng.random() < chance:
-            thief = rng.choice(rivals)
-            nxt.update(ball_ownership=2, ball_ownership_player=thief)
-            story += f"; player {thief} tackles and wins the ball"
-    elif owner >= 11:
-        oz = nxt[f"player_{owner}"]["zone"]
-        if _cheb(me["zone"], oz) <= (1 if action == 16 else 0) and rng.random() < (0.4 if action == 16 else 0.25):
-            nxt.update(ball_ownership=1, ball_ownership_player=active, ball_zone=list(me["zone"]))
-            story += f"; player {active} wins the ball from player {owner}"
-        elif in_penalty_area(oz, "Left") and rng.random() < 0.3:
-            if rng.random() < goal_probability(oz, attacking_right=False):
-                nxt["score"] = [state["score"][0], state["score"][1] + 1]
-                _kickoff(nxt, conceding_left=True)
-                story += f"; player {owner} shoots and scores for the Right team"
-            else:
-                nxt.update(ball_ownership=1, ball_ownership_player=0, ball_zone=list(nxt["player_0"]["zone"]))
-                story += f"; player {owner} shoots, the Left goalkeeper saves"
-    return _finish(state, nxt), story
-
-
-def _finish(state: dict[str, Any], nxt: dict[str, Any]) -> dict[str, Any]:
-    nxt["active_player_role"] = nxt[f"player_{nxt['active_player']}"]["role"]
-    return canonical(nxt)
-
-
-def dense_reward(state: dict[str, Any], action: int, nxt: dict[str, Any]) -> tuple[int, str]:
-    """The paper's scale: 2 optimal, 1 encouraging, 0 borderline, -1 punishing, -2 worst."""
-    if nxt["score"][0] > state["score"][0]:
-        return 2, "the Left team scored"
-    if nxt["score"][1] > state["score"][1]:
-        return -2, "the Right team scored"
-    if state["ball_ownership"] == 1 and nxt["ball_ownership"] == 2:
-        return -1, "the Left team lost the ball"
-    if action == 12 and state["ball_ownership_player"] == state["active_player"] and in_penalty_area(
-            state[f"player_{state['active_player']}"]["zone"], "Right"):
-        return 1, "a shot from the opponent's penalty area"
-    if state["ball_ownership"] != 1 and nxt["ball_ownership"] == 1:
-        return 1, "the Left team won the ball"
-    if state["ball_ownership"] == 1 == nxt["ball_ownership"] and nxt["ball_zone"][0] > state["ball_zone"][0]:
-        return 1, "the Left team advanced with the ball"
-    return 0, "nothing decisive happened"
-
-
-def _corrupt(nxt: dict[str, Any], rng: random.Random) -> tuple[dict[str, Any], str]:
-    bad = copy.deepcopy(nxt)
-    kind = rng.choice(["teleport", "ball_off_owner", "wrong_step"])
-    if kind == "teleport":
-        i = rng.randrange(22)
-        z = bad[f"player_{i}"]["zone"]
-        bad[f"player_{i}"]["zone"] = [z[0] + 3 if z[0] <= 17 else z[0] - 3, z[1]]
-    elif kind == "ball_off_owner" and bad["ball_ownership_player"] >= 0:
-        z = bad["ball_zone"]
-        bad["ball_zone"] = [z[0], z[1] + 2 if z[1] <= 10 else z[1] - 2]
-    else:
-        bad["step"] = bad["step"] + rng.choice([0, 2])
-    return bad, kind
-
-
 class FootballResponder:
+    grammar = GRAMMAR
+
     def respond(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         handler = getattr(self, f"_{request.role}", None)
         if handler is None:
@@ -250,75 +429,80 @@ class FootballResponder:
     # ------------------------------------------------------------------ understanding
     def _extract(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         kind = request.sections.get("knowledge_type", "").strip()
-        if kind not in K.CATALOG:
+        if kind not in PARAMS:
             raise ValueError(f"extract needs <knowledge_type> policy, dynamics or reward, got {kind!r}")
         text = request.sections.get("text", "")
-        found = K.taught(kind, text)
-        if found:
-            return {"status": "knowledge", "thought": f"the text teaches {', '.join(t.name for t in found)}",
-                    "snippets": [{"title": t.name.replace("_", " "), "code": K.snippet_code(t)} for t in found]}
-        paragraphs = [p for p in re.split(r"\n\s*\n", text.strip()) if p.strip()]
-        if paragraphs and _CONTINUES.search(paragraphs[-1].strip()):
-            return {"status": "more", "thought": "the paragraph continues", "snippets": []}
-        return {"status": "none", "thought": f"the text teaches no {kind} knowledge", "snippets": []}
+        last = [p for p in re.split(r"\n\s*\n", text.strip()) if p.strip()]
+        if last and _CONTINUES.search(last[-1].strip()):
+            return {"status": "more", "thought": "The text announces an explanation it does not yet give.",
+                    "snippets": []}
+        reading = reader.read(text, GRAMMAR)
+        snippets = [{"title": title, "code": code}
+                    for title, code in reader.pieces(reading, kind, params=", ".join(PARAMS[kind]))]
+        said = f"I read {len(reading.read)} of {len(reading.sentences)} sentences"
+        if not snippets:
+            return {"status": "none", "thought": f"{said}; none teaches the {kind} of the game.", "snippets": []}
+        return {"status": "knowledge", "thought": f"{said}; {len(snippets)} paragraph(s) teach the {kind}.",
+                "snippets": snippets}
 
     def _aggregate(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
+        kind = request.sections.get("knowledge_type", "").strip() or "policy"
         pieces = request.json("pieces", [])
-        names: list[str] = []
-        others: list[dict[str, str]] = []
-        for piece in pieces:
-            found = K.rule_names(piece.get("code", ""))
-            names += [n for n in found if n not in names]
-            if not found and piece not in others:
-                others.append({"title": piece.get("title", ""), "code": piece.get("code", "")})
-        snippets = [{"title": n.replace("_", " "), "code": K.snippet_code(K.BY_NAME[n])} for n in names] + others
-        return {"thought": f"merged {len(pieces)} pieces into {len(snippets)}", "snippets": snippets}
+        codes = [str(p.get("code", "")) for p in pieces]
+        title = "; ".join(dict.fromkeys(str(p.get("title", "")).strip() for p in pieces if p.get("title")))[:160]
+        merged = merge(codes, kind, title or kind)
+        if merged is None:
+            return {"thought": "None of the codes parses; I keep them as they are.",
+                    "snippets": [{"title": str(p.get("title", "")), "code": str(p.get("code", ""))} for p in pieces]}
+        return {"thought": f"Merged {len(pieces)} codes into one, each statement once.",
+                "snippets": [{"title": merged[0], "code": merged[1]}]}
 
     def _scope(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         scopes = []
-        for piece in request.json("pieces", []):
-            names = K.rule_names(piece.get("code", ""))
-            if names:
-                t = K.BY_NAME[names[0]]
-                scopes.append({"index": piece["index"], "description": t.scope, "fields": list(t.fields)})
-            else:
-                scopes.append({"index": piece["index"], "description": "any football situation",
-                               "fields": ["game_mode", "ball_zone"]})
+        for pos, piece in enumerate(request.json("pieces", [])):
+            code = str(piece.get("code", ""))
+            said = describe(code, GLOSSARY) or f"where '{piece.get('title', 'this piece')}' applies"
+            fields = list(dict.fromkeys(name for key, name in _FIELDS if key in code)) or ["game_mode", "ball_zone"]
+            scopes.append({"index": int(piece.get("index", pos)), "description": said, "fields": fields})
         return {"scopes": scopes}
 
-    def _instantiate(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
-        kind = request.sections.get("knowledge_type", "policy").strip()
-        names = K.rule_names(request.knowledge_text())
-        if not names:
-            return {"thought": "no knowledge was retrieved", "code": f"def {kind}(obs):\n    pass  # no rules"}
-        body = "\n".join(f"    # rule: {n}\n" + "\n".join("    " + line for line in K.BY_NAME[n].code.splitlines())
-                         for n in names)
-        return {"thought": f"composed {', '.join(names)} in priority order", "code": f"def {kind}(obs):\n{body}"}
-
     # ------------------------------------------------------------------ rehearsing
+    def _instantiate(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
+        kind = request.sections.get("knowledge_type", "policy").strip() or "policy"
+        codes = knowledge_codes(request.sections.get("knowledge", "[]"))
+        note = "" if codes else "no tutorial knowledge was retrieved"
+        code = compose(kind, codes, note, params=PARAMS.get(kind, ("obs",)))
+        return {"thought": f"The {len(codes)} retrieved piece(s) in their order, ranked where they say so.",
+                "code": code}
+
     def _policy(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         state = _state(request)
         if request.attempt == 0 and rng.random() < sim.illegal_action_rate:
-            return {"thought": "a slip", "action": rng.choice([N_ACTIONS, -1])}
+            return {"thought": "A slip.", "action": rng.choice([N_ACTIONS, -1])}
         if rng.random() < sim.policy_random_rate:
-            return {"thought": "exploring", "action": rng.randrange(N_ACTIONS)}
-        chosen = apply_rules(K.rule_names(request.knowledge_text()), state)
-        if chosen is None:
-            return {"thought": "no rule of the knowledge fits; any action", "action": rng.randrange(N_ACTIONS)}
-        return {"thought": f"rule {chosen[1]} fits: {ACTION_NAMES[chosen[0]]}", "action": chosen[0]}
+            return {"thought": "Trying an action of my own.", "action": rng.randrange(N_ACTIONS)}
+        action, why = policy_action(knowledge_codes(request.sections.get("knowledge", "")), state, rng)
+        return {"thought": why, "action": action}
 
     def _agent(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
+        """LLM-as-agent: what its prompt holds, and no book; LLM-RAG: the passages retrieved for the state,
+        read at decision time."""
         state = _state(request)
-        names = K.rule_names(request.knowledge_text())
-        if names and rng.random() < 0.5:
-            chosen = apply_rules(names, state)
-            if chosen is not None:
-                return {"thought": f"the knowledge says {chosen[1]}", "action": chosen[0]}
-        return {"thought": "a guess", "action": rng.randrange(N_ACTIONS)}
+        if request.attempt == 0 and rng.random() < sim.illegal_action_rate:
+            return {"thought": "This looks right.", "action": rng.choice([N_ACTIONS, -1])}
+        codes: list[str] = []
+        for item in request.json("knowledge", None) or []:
+            if isinstance(item, dict) and "text" in item:
+                codes += [code for _, code in reader.pieces(reader.read(str(item["text"]), GRAMMAR), "policy",
+                                                            params="obs")]
+            elif isinstance(item, dict):
+                codes.append(str(item.get("code", "")))
+        action, why = policy_action(codes, state, rng)
+        return {"thought": why, "action": action}
 
     def _dynamics(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         state, action = _state(request), _action(request)
-        nxt, story = simulate(state, action, rng)
+        nxt, story = imagine(state, action, knowledge_codes(request.sections.get("knowledge", "")), rng)
         if rng.random() < sim.dynamics_error_rate:
             nxt, kind = _corrupt(nxt, rng)
             story += f" (imagined wrongly: {kind})"
@@ -333,11 +517,19 @@ class FootballResponder:
             # trajectory there, and a reward model still answers about it rather than refusing the request
             return {"thought": f"The next state cannot happen ({exc}), so nothing is gained or lost.",
                     "reward": 0.0}
-        reward, why = dense_reward(state, action, nxt)
+        effects = Effects()
+        interp = interpreter(rng, effects)
+        args = (frozen(state), action, frozen(nxt))
+        rules = expand(runnable(knowledge_codes(request.sections.get("knowledge", "")), interp, "reward"), args,
+                       "reward")
+        value = first_value(rules, args, accept=lambda v: isinstance(v, int | float) and not isinstance(v, bool)
+                            and math.isfinite(v))
+        why = "the reward knowledge gives" if value is not None else "no reward rule applies, so"
+        value = 0.0 if value is None else float(min(max(value, -2), 2))
         if rng.random() < sim.reward_error_rate:
-            reward = rng.choice([r for r in (-2, -1, 0, 1, 2) if r != reward])
-            why += " (misjudged)"
-        return {"thought": why, "reward": float(reward)}
+            value = float(rng.choice([v for v in (-2, -1, 0, 1, 2) if v != value]))
+            why = "I misjudge the step:"
+        return {"thought": f"{why} {value:g}.", "reward": value}
 
     def _book(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         body = request.sections.get("trajectories", "")

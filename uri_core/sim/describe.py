@@ -46,7 +46,7 @@ def _clauses(body: list[ast.stmt], glossary: Glossary, conditions: tuple[str, ..
             out += _clauses(stmt.body, glossary, (*conditions, f"for each of {words(stmt.iter)}"), names)
         elif isinstance(stmt, ast.Return | ast.Expr) and stmt.value is not None and \
                 not isinstance(stmt.value, ast.Constant | ast.Name) or isinstance(stmt, ast.Return) and \
-                isinstance(stmt.value, ast.Constant):
+                (isinstance(stmt.value, ast.Constant) or isinstance(stmt.value, ast.Name) and stmt.value.id not in names):
             what = words(stmt.value)
             out.append(f"{what} when {' and '.join(conditions)}" if conditions else what)
         elif isinstance(stmt, ast.Assign) and isinstance(stmt.targets[0], ast.Name) and \

@@ -70,6 +70,41 @@ def as_record(value: Any) -> Any:
     return value
 
 
+def _read_only(*_: Any, **__: Any) -> Any:
+    raise InterpretError("the state is read-only")
+
+
+class FrozenRecord(Record):
+    """A record no pseudocode can change; roles share it between rules instead of copying it."""
+
+    __setitem__ = __delitem__ = update = pop = setdefault = clear = popitem = _read_only  # type: ignore[assignment]
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> FrozenRecord:
+        return self
+
+
+class FrozenList(list):
+    """A list no pseudocode can change (see FrozenRecord)."""
+
+    __setitem__ = __delitem__ = append = extend = insert = pop = remove = sort = reverse = clear = _read_only  # type: ignore[assignment]
+    __iadd__ = _read_only  # type: ignore[assignment]
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> FrozenList:
+        return self
+
+
+def frozen(value: Any) -> Any:
+    """`value` as read-only records and lists (for a large state that many rules read)."""
+    if isinstance(value, dict):
+        out = FrozenRecord()
+        for k, v in value.items():
+            dict.__setitem__(out, k, frozen(v))
+        return out
+    if isinstance(value, list | tuple):
+        return FrozenList(frozen(v) for v in value)
+    return value
+
+
 @functools.lru_cache(maxsize=4096)
 def parse(code: str) -> ast.Module:
     """The module of a piece of pseudocode (markdown fences stripped); InterpretError when it does not parse."""

@@ -18,6 +18,7 @@ each clause into statements; a clause it cannot read gives nothing, and is count
 from __future__ import annotations
 
 import functools
+import keyword
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -76,7 +77,7 @@ ENGLISH: tuple[tuple[str, str], ...] = (
     (r"(?:on |in |at )?(?:the |their |your |his |her |its )?next (?:move|turn|go|play)|every (?:move|turn)"
      r"|each (?:move|turn)|at once|immediately|right away|at all times|any time", "WHENEVER"),
     # modality and subjects the grammars use
-    (r"always|should|must|need to|needs to|have to|has to|try to|make sure(?: to)?|be sure to|remember to"
+    (r"always|should|must|ought to|need to|needs to|have to|has to|try to|make sure(?: to)?|be sure to|remember to"
      r"|it is (?:best|wise|good) to|you want to|want to|aim to|prefer to|it pays to", "SHOULD"),
     (r"will|would|is going to|are going to|tends? to|usually|often|typically|may|might|can|could", "WILL"),
 )
@@ -87,7 +88,8 @@ _CONTRACTIONS = ((r"\bcan't\b", "cannot"), (r"\bwon't\b", "will not"), (r"\bn't\
 _SENTENCE_END = re.compile(r"(?<=[.!?])\s+(?=[\"'(\[]?[A-Z0-9+\-−])")
 # Where a sentence splits into clauses; the separator is kept (a clause after ":" elaborates the one before).
 _CLAUSE_SPLIT = re.compile(r"(\s*;\s*|\s*:\s+|,\s+(?=(?:but|so|yet|and then|then|and so|or else|otherwise|whereas|while)\b)"
-                           r"|\s+(?=(?:but|whereas)\b)|,\s+and\s+(?=(?:you|they|the|a|an|it|we|he|she|x|o|your|their)\b))",
+                           r"|\s+(?=(?:but|whereas)\b)|,\s+and\s+(?=(?:you|they|the|a|an|it|we|he|she|x|o|your|their|when|if|whenever"
+                           r"|once|unless)\b))",
                            re.IGNORECASE)
 _WORD = re.compile(r"[+\-−]?\d+(?:\.\d+)?|[a-z]+(?:-[a-z]+)*|[,]")
 
@@ -118,6 +120,7 @@ class Clause:
     words: list[Token] = field(default_factory=list)   # every token in the text's order (order words kept)
     joined: str = ""                # the separator before this clause in its sentence ("", ";", ":", ",")
     previous: Clause | None = None  # the clause before it in the same sentence
+    earlier: list[Clause] = field(default_factory=list, repr=False)  # the paragraph's clauses before this one
 
     def concepts(self, part: str = "main") -> list[str]:
         return [t.concept for t in getattr(self, part) if t.concept]
@@ -320,13 +323,15 @@ def clauses(text: str, lexicon: Sequence[tuple[str, str]]) -> list[Clause]:
     n = 0
     for p, paragraph in enumerate(paragraphs(text)):
         previous: int | None = None
+        so_far: list[Clause] = []
         for sentence in paragraph:
             before: Clause | None = None
             for separator, part in _parts(sentence):
                 c = clause(part, n, lex, previous)
                 if c is not None:
-                    c.paragraph, c.joined, c.previous = p, separator, before
+                    c.paragraph, c.joined, c.previous, c.earlier = p, separator, before, list(so_far)
                     out.append(c)
+                    so_far.append(c)
                     before = c
                     previous = c.rank if c.rank is not None else previous
             n += 1
@@ -369,7 +374,7 @@ _SLUG = re.compile(r"[^a-z0-9]+")
 def _function(statement: Statement, params: str, taken: set[str]) -> str:
     words = _SLUG.sub(" ", normalise(statement.name or statement.title)).split()
     base = "_".join(w for w in words if w not in ("the", "a", "an", "of", "to"))[:48].strip("_") or statement.kind
-    if base[0].isdigit():
+    if base[0].isdigit() or keyword.iskeyword(base):
         base = f"rule_{base}"
     name, n = base, 2
     while name in taken:

@@ -178,14 +178,14 @@ def _rule_name(fn: ast.FunctionDef, taken: set[str]) -> str:
     return name
 
 
-def compose(kind: str, codes: Sequence[str], note: str = "") -> str:
+def compose(kind: str, codes: Sequence[str], note: str = "", params: Sequence[str] | None = None) -> str:
     """One module: the rules of `codes` in rank order (retrieved order within a rank), renamed apart, and a
-    main function `kind` applying them in that order."""
-    return _compose(kind, tuple(codes), note)
+    main function `kind` applying them in that order; its parameters are `params` (default: MAIN's)."""
+    return _compose(kind, tuple(codes), note, tuple(params or MAIN.get(kind, ("state",))))
 
 
 @functools.lru_cache(maxsize=1024)
-def _compose(kind: str, codes: tuple[str, ...], note: str) -> str:
+def _compose(kind: str, codes: tuple[str, ...], note: str, main_params: tuple[str, ...]) -> str:
     rules = rules_of(codes, main=kind)
     taken: set[str] = set(MAIN) | {kind}
     defs, names = [], []
@@ -195,7 +195,7 @@ def _compose(kind: str, codes: tuple[str, ...], note: str) -> str:
         clone.name = _rule_name(fn, taken)
         names.append(clone.name)
         defs.append(ast.unparse(clone))
-    params = ", ".join(MAIN.get(kind, ("state",)))
+    params = ", ".join(main_params)
     apply = {"policy": "first_proposal", "reward": "first_value"}.get(kind, "apply_rules")
     head = f"def {kind}({params}):"
     doc = f"    # {note}\n" if note else ""

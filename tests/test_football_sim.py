@@ -1,0 +1,314 @@
+"""The simulated LLM for football reads and interprets; it does not know the answers.
+
+The probes of the football-reader issue: the simulator imports only the frame, the primitives and the compact
+state; the code of a piece decides, not its title or name; negation gives an avoidance; the lexicon is general
+football English (a paraphrase in other words reads the same); dynamics and reward come from the knowledge
+only; without a book the data differ from the book's."""
+
+from __future__ import annotations
+
+import ast
+import json
+import random
+import re
+from collections import Counter
+from pathlib import Path
+
+import pytest
+
+from envs.football import FootballDomain
+from envs.football import primitives as P
+from envs.football import state as S
+from envs.football.sim import GRAMMAR, PARAMS, FootballResponder, imagine, policy_action
+from uri_core.llm.sim import parse_request
+from uri_core.prompts import build
+from uri_core.settings import SimSettings
+from uri_core.sim import reader
+from uri_core.sim.report import reading_report
+from uri_core.sim.rules import compose
+
+ROOT = Path(__file__).resolve().parents[1]
+D = FootballDomain()
+R = FootballResponder()
+STRICT = SimSettings(policy_random_rate=0.0, illegal_action_rate=0.0, dynamics_error_rate=0.0, reward_error_rate=0.0)
+BOOK = (ROOT / "envs/football/book/football.md").read_text()
+PARAPHRASE = (ROOT / "envs/football/ablation/paraphrase.md").read_text()
+
+
+def blank(**over) -> dict:
+    """A Normal-mode state: our players 0-10 spread over our half, theirs over theirs, the ball loose."""
+    state = {"step": 100, "score": [0, 0], "game_mode": "Normal", "sticky_actions": [], "active_player": 9,
+             "ball_ownership": 0, "ball_ownership_player": -1, "ball_zone": [10, 6], "ball_direction": "none"}
+    roles = ["Goalkeeper"] + ["Defender"] * 4 + ["Midfielder"] * 4 + ["Forward"] * 2
+    for i in range(11):
+        state[f"player_{i}"] = {"team": "Left", "role": roles[i], "zone": [1 + i % 9, 1 + i], "direction": "none"}
+        state[f"player_{11 + i}"] = {"team": "Right", "role": roles[i], "zone": [20 - i % 9, 12 - i],
+                                     "direction": "none"}
+    state.update(over)
+    return state
+
+
+def carrier(zone, active=9, **over) -> dict:
+    """Our player `active` owns the ball at `zone`."""
+    st = blank(**over)
+    st[f"player_{active}"]["zone"] = list(zone)
+    st.update(active_player=active, ball_ownership=1, ball_ownership_player=active, ball_zone=list(zone))
+    return S.canonical(st)
+
+
+def read(text: str, kind: str) -> list[dict[str, str]]:
+    pieces = []
+    for paragraph in re.split(r"\n\s*\n", text):
+        pieces += [{"title": t, "code": c} for t, c in
+                   reader.pieces(reader.read(paragraph, GRAMMAR), kind, params=", ".join(PARAMS[kind]))]
+    return pieces
+
+
+def codes(text: str, kind: str) -> list[str]:
+    return [p["code"] for p in read(text, kind)]
+
+
+def bodies(text: str, kind: str) -> set[str]:
+    """The rule bodies (without the function heads) the reader writes for `text`."""
+    return {"\n".join(f.split("\n")[1:]) for c in codes(text, kind) for f in c.split("\n\n")}
+
+
+def ask(role, kind=None, seed=0, sim=STRICT, **sections):
+    messages = build(role, D.sim_info, kind, **{k: v if isinstance(v, str) else json.dumps(v)
+                                                for k, v in sections.items()})
+    return R.respond(parse_request(messages, seed), random.Random(seed), sim)
+
+
+def act(state, knowledge, seed=0) -> int:
+    return ask("policy", "policy", seed=seed, knowledge=knowledge, observation=D.state_text(state), state_json=state,
+               legal_actions=list(range(19)))["action"]
+
+
+# ---------------------------------------------------------------- the import rule
+
+SIM_MODULES = ["envs/football/sim.py", "envs/football/reading.py", "envs/football/primitives.py"]
+ALLOWED = {"envs.football.primitives", "envs.football.reading", "envs.football.state", "uri_core.sim",
+           "uri_core.llm.sim", "uri_core.settings", "uri_core.domain"}
+
+
+@pytest.mark.parametrize("path", SIM_MODULES)
+def test_the_football_simulator_imports_only_the_frame_the_primitives_and_the_state(path):
+    tree = ast.parse((ROOT / path).read_text())
+    imported = [n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module]
+    imported += [f"{n.module}.{a.name}" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module
+                 for a in n.names]
+    imported += [a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names]
+    project = [m for m in imported if m.split(".")[0] in ("envs", "uri_core", "flows")]
+    assert all(any(m == a or m.startswith(a + ".") for a in ALLOWED) or m in ("envs", "envs.football")
+               for m in project), project
+    forbidden = ("rules", "evaluate", "knowledge", "players", "collect", "env")
+    assert not [m for m in project if m.startswith("envs.football.") and m.split(".")[2] in forbidden]
+    assert not any(isinstance(n, ast.Name) and n.id in ("exec", "eval", "compile") for n in ast.walk(tree))
+    assert not (ROOT / "envs/football/knowledge.py").exists()
+
+
+# ---------------------------------------------------------------- code decides, not titles or names
+
+def test_a_piece_whose_code_shoots_shoots_though_its_prose_said_pass():
+    state = carrier([12, 6])
+    piece = [{"title": "Pass to the nearest teammate", "code": "def pass_to_teammate(obs):\n    # pass\n"
+              "    if i_have_ball(obs):\n        return action_shot"}]
+    assert {act(state, piece, seed) for seed in range(5)} == {P.ACTIONS["action_shot"]}
+    said = read("With the ball, pass to a teammate.", "policy")
+    assert {act(state, said, seed) for seed in range(5)} == {P.ACTIONS["action_short_pass"]}
+
+
+def test_renaming_every_title_and_function_changes_no_action():
+    pieces = read(BOOK, "policy")
+    renamed = [{"title": f"piece {i}", "code": p["code"].replace("def ", "def z_")} for i, p in enumerate(pieces)]
+    states = [carrier([19, 6]), carrier([5, 6]), carrier([15, 2]), S.canonical(blank()), S.canonical(blank(
+        game_mode="Corner"))]
+    for state in states:
+        one = compose("policy", [p["code"] for p in pieces], params=("obs",))
+        two = compose("policy", [p["code"] for p in renamed], params=("obs",))
+        for seed in range(3):
+            assert act(state, one, seed) == act(state, two, seed)
+
+
+def test_the_order_of_two_pieces_decides_where_both_apply():
+    shoot = codes("With the ball, shoot.", "policy")
+    dribble = codes("With the ball, dribble.", "policy")
+    state = carrier([12, 6])
+    assert act(state, compose("policy", shoot + dribble, params=("obs",))) == P.ACTIONS["action_shot"]
+    assert act(state, compose("policy", dribble + shoot, params=("obs",))) == P.ACTIONS["action_dribble"]
+
+
+def test_code_that_does_not_parse_is_no_knowledge():
+    garbage = [{"title": "shoot", "code": "shoot whenever you can (prose, not code"}]
+    actions = Counter(act(carrier([19, 6]), garbage, seed) for seed in range(190))
+    assert len(actions) >= 15 and max(actions.values()) < 30          # uniform over the 19 actions
+
+
+# ---------------------------------------------------------------- the reader
+
+def test_a_negated_sentence_gives_an_avoidance_and_the_policy_obeys_it():
+    [code] = codes("Never shoot from outside the box.", "policy")
+    assert "avoid(action_shot)" in code and "not in_opponent_box(my_zone(obs))" in code
+    far = carrier([8, 6])
+    assert P.ACTIONS["action_shot"] not in {act(far, code, seed) for seed in range(80)}
+    assert "return action_shot" in codes("Shoot from outside the box.", "policy")[0]
+
+
+@pytest.mark.parametrize(("one", "other"), [
+    ("Shoot when you are in the opponent's penalty area with the ball.",
+     "If you have the ball inside the box, have a shot."),
+    ("When the opponents have the ball, go to the ball.", "If the other team has the ball, chase the ball."),
+    ("If a rival closes in while you have the ball in your own half, play a short pass.",
+     "In your own half, when an opponent closes in on the player with the ball, he should pass it short."),
+    ("A goal against your team is the worst outcome.", "Conceding a goal is the worst thing."),
+    ("Losing the ball is costly.", "Giving the ball away is costly."),
+])
+def test_the_lexicon_is_general_football_english(one, other):
+    kind = "reward" if "worst" in one or "costly" in one else "policy"
+    assert bodies(one, kind) == bodies(other, kind) != set()
+
+
+def test_the_paraphrase_reads_like_the_book():
+    """A retelling of the book in other words yields most of the book's rules."""
+    for kind in ("policy", "dynamics", "reward"):
+        book, paraphrase = bodies(BOOK, kind), bodies(PARAPHRASE, kind)
+        assert len(book & paraphrase) >= len(book) // 2, kind
+    report = reading_report(GRAMMAR, [PARAPHRASE])
+    assert report["read"] >= 0.8 * report["sentences"]
+
+
+def test_unreadable_prose_gives_nothing_and_is_counted():
+    reading = reader.read("The first clubs were founded in England. Shoot in the box with the ball. "
+                          "The stadium was loud.", GRAMMAR)
+    assert len(reading.sentences) == 3 and len(reading.read) == 1
+    assert ask("extract", "policy", text="The first clubs were founded in England.")["status"] == "none"
+    assert ask("extract", "policy", text="The corner routine goes as follows:")["status"] == "more"
+
+
+def test_a_set_piece_named_in_a_paragraph_is_the_condition_of_what_follows():
+    [code] = codes("A corner kick is a chance to score. The taker should cross the ball high into the box.", "policy")
+    assert "game_mode(obs) == 'Corner'" in code and "return action_high_pass" in code
+    assert "in_opponent_box" not in code                       # "into the box" is where the cross goes
+
+
+# ---------------------------------------------------------------- dynamics and reward from knowledge only
+
+def facing_east(state: dict) -> dict:
+    """Player 9 on the ball at (10, 6) facing east; teammate 10 at (13, 6) ahead, teammate 8 at (11, 9)."""
+    state = carrier([10, 6], **{})
+    state["player_9"]["direction"] = "east"
+    state["player_10"]["zone"], state["player_8"]["zone"] = [13, 6], [11, 9]
+    return S.canonical(state)
+
+
+def test_the_pass_goes_where_the_knowledge_says_else_to_any_teammate_in_the_direction():
+    state = facing_east(blank())
+    book = [compose("dynamics", codes(BOOK, "dynamics"), params=PARAMS["dynamics"])]
+    told = {imagine(state, 11, book, random.Random(s))[0]["ball_ownership_player"] for s in range(30)}
+    assert told <= {10} | set(range(11, 22)) and 10 in told     # to the teammate nearest east, or cut out
+    guessed = Counter(imagine(state, 11, [], random.Random(s))[0]["ball_ownership_player"] for s in range(200))
+    assert set(guessed) == {8, 10} and min(guessed.values()) > 60  # uninformed: any teammate east, never cut out
+
+
+def test_shots_score_at_the_knowledge_rate_else_at_the_uninformed_one():
+    state = carrier([19, 6])
+    rule = ["def shots(obs, action, nxt):\n    if is_shot(action):\n        return goal_chance(0.8)"]
+    goals = sum(imagine(state, 12, rule, random.Random(s))[0]["score"][0] for s in range(400))
+    assert 0.72 < goals / 400 < 0.88
+    goals = sum(imagine(state, 12, [], random.Random(s))[0]["score"][0] for s in range(400))
+    assert 0.05 < goals / 400 < 0.15                             # DEFAULT_SHOT, wherever the shot is taken
+    book = [compose("dynamics", codes(BOOK, "dynamics"), params=PARAMS["dynamics"])]
+    near = sum(imagine(carrier([19, 6]), 12, book, random.Random(s))[0]["score"][0] for s in range(400))
+    far = sum(imagine(carrier([5, 6]), 12, book, random.Random(s))[0]["score"][0] for s in range(400))
+    assert near > 2 * far                                         # "the chance of scoring falls with distance"
+
+
+def test_after_a_goal_the_knowledge_says_who_kicks_off():
+    rule = ["def shots(obs, action, nxt):\n    if is_shot(action):\n        return goal_chance(1.0)"]
+    state = carrier([20, 6])
+    plain, _ = imagine(state, 12, rule, random.Random(0))
+    assert plain["game_mode"] == "KickOff" and plain["ball_zone"] == [10, 6] and plain["ball_ownership"] == 0
+    book = rule + codes("After a goal is scored, the game restarts with a kick-off from the centre circle, and the "
+                        "team that conceded takes it.", "dynamics")
+    told, _ = imagine(state, 12, book, random.Random(0))
+    assert told["ball_ownership"] == 2 and told["ball_zone"] == [10, 6] and told["score"] == [1, 0]
+    D.check_next_state(state, 12, told)
+
+
+def test_the_reward_comes_from_the_reward_knowledge_alone():
+    state = carrier([20, 6])
+    rule = ["def shots(obs, action, nxt):\n    if is_shot(action):\n        return goal_chance(1.0)"]
+    nxt, _ = imagine(state, 12, rule, random.Random(0))
+
+    def reward(knowledge):
+        return ask("reward", "reward", knowledge=knowledge, observation="", state_json=state, action="12",
+                   next_state_json=nxt)["reward"]
+
+    assert reward("") == 0.0                                      # a goal, but no reward knowledge
+    assert reward(compose("reward", codes(BOOK, "reward"), params=PARAMS["reward"])) == 2.0
+    assert reward(codes("Scoring a goal is the worst thing.", "reward")) == -2.0   # a wrong book, a wrong reward
+
+
+def test_dynamics_answers_are_valid_next_states_and_errors_are_injected():
+    states = D.initial_states(40, seed=3)
+    book = compose("dynamics", codes(BOOK, "dynamics"), params=PARAMS["dynamics"])
+    for i, state in enumerate(states):
+        action = i % 19
+        answer = ask("dynamics", "dynamics", seed=i, knowledge=book, observation="", state_json=state, action=str(action))
+        D.check_next_state(state, action, answer["next_state"])
+    wrong = 0
+    for i, state in enumerate(states[:20]):
+        answer = ask("dynamics", "dynamics", seed=i, sim=SimSettings(dynamics_error_rate=1.0), knowledge=book,
+                     observation="", state_json=state, action="5")
+        try:
+            D.check_next_state(state, 5, answer["next_state"])
+        except Exception:
+            wrong += 1
+    assert wrong >= 10
+
+
+# ---------------------------------------------------------------- no book, LLM-as-agent, LLM-RAG
+
+def test_the_no_book_data_differ_from_the_books():
+    """The same initial states and seeds: with no knowledge the policy plays uniformly and nothing is rewarded;
+    with the book's knowledge it plays what the book says and the reward follows the book."""
+    states = D.initial_states(150, seed=0)
+    knowledge = {k: compose(k, codes(BOOK, k), params=PARAMS[k]) for k in PARAMS}
+    empty = {k: compose(k, [], params=PARAMS[k]) for k in PARAMS}
+
+    def data(code):
+        out = []
+        for i, state in enumerate(states):
+            rng = random.Random(i)
+            action, _ = policy_action([code["policy"]], state, rng)
+            nxt, _ = imagine(state, action, [code["dynamics"]], rng)
+            r = ask("reward", "reward", seed=i, knowledge=code["reward"], observation="", state_json=state,
+                    action=str(action), next_state_json=nxt)["reward"]
+            out.append((action, r))
+        return out
+
+    book, none = data(knowledge), data(empty)
+    assert all(r == 0.0 for _, r in none) and any(r != 0.0 for _, r in book)
+    assert max(Counter(a for a, _ in none).values()) < 25          # uniform over 19 actions
+    assert sum(a != b for (a, _), (b, _) in zip(book, none, strict=True)) > 100
+    with_ball = [i for i, s in enumerate(states) if s["ball_ownership_player"] == s["active_player"]
+                 and s["game_mode"] == "Normal"]
+    assert len({book[i][0] for i in with_ball}) < len({none[i][0] for i in with_ball})
+
+
+def test_llm_agent_has_no_book_and_llm_rag_reads_the_passages_it_is_given():
+    state = carrier([19, 6])
+    agent = Counter(ask("agent", seed=s, observation=D.state_text(state), state_json=state,
+                        legal_actions=list(range(19)))["action"] for s in range(190))
+    assert len(agent) >= 15                                        # no knowledge: any action
+    passages = [{"text": "When you have the ball in the opponent's penalty area, shoot."}]
+    rag = {ask("agent", seed=s, knowledge=passages, observation=D.state_text(state), state_json=state,
+               legal_actions=list(range(19)))["action"] for s in range(10)}
+    assert rag == {P.ACTIONS["action_shot"]}
+
+
+def test_scope_describes_each_piece_from_its_code():
+    pieces = [dict(p, index=i) for i, p in enumerate(read("Shoot when you are in the box with the ball.", "policy"))]
+    [scope] = ask("scope", "policy", pieces=pieces)["scopes"]
+    assert "shot" in scope["description"] and "penalty area" in scope["description"]
+    assert "active_player_zone" in scope["fields"]
