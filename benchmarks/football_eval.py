@@ -3,21 +3,37 @@
 95% intervals, and the wall time.
 
 Players: random, rule-based, rule-based-zones (the same rules seeing only the compact state, as a learned
-policy does), llm-agent, llm-rag (through the settings' model; sim/football offline) or a trained policy's
-path; `+override` after a name turns on appendix B.3's low-level control (the rule-based AI acts at set
-pieces and in duels for a ball not ours within one zone).
+policy does), llm-agent (through the settings' model; sim/football offline) or a trained policy's path;
+`+override` after a name turns on appendix B.3's low-level control (the rule-based AI acts at set pieces and in
+duels for a ball not ours within one zone). `LABEL=SPEC` names a row ("uri=runs/.../policy_002000.pt+override").
+
+Seeds: match g of a row plays seed `seed * 10007 + g`. The rule-based AI's thresholds were chosen (commit
+172d4a4) in matches at the paper's levels played by this script, which then had seed 0 built in (seeds 0 on);
+the README's earlier table used --seed 1 (10,007 on). The README's table from this issue on uses --seed 7
+(seeds 70,049 to 70,068 for 20 matches), which no earlier run used, so no evaluated match is one the thresholds
+were tuned on. They were not retuned.
+
+`--out FILE` appends one JSON line per cell as it finishes (a long run keeps what it has); `--table FILE`
+prints the markdown table of such a file; `--reading` prints the simulated reader's report on the shipped
+book and on envs/football/ablation/paraphrase.md.
+
 Usage: python benchmarks/football_eval.py [--games N] [--max-steps S] [--players random rule-based ...]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import re
 import tempfile
 import time
+from pathlib import Path
 from typing import Any
 
 from envs.football import LEVELS
 from envs.football.evaluate import evaluate_football
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _deps(spec: str, workspace: str) -> dict[str, Any]:
@@ -31,35 +47,92 @@ def _deps(spec: str, workspace: str) -> dict[str, Any]:
     return {"gateway": open_gateway(load_settings(home=workspace), "football")}
 
 
+def reading() -> None:
+    """Sentences read and not read, and pieces per kind, for the shipped book and the paraphrase."""
+    from envs.football.sim import GRAMMAR, PARAMS
+    from uri_core.sim import reader
+    from uri_core.sim.report import reading_report
+
+    for name, path in (("shipped book", ROOT / "envs/football/book/football.md"),
+                       ("paraphrase", ROOT / "envs/football/ablation/paraphrase.md")):
+        paragraphs = [p for p in re.split(r"\n\s*\n", path.read_text()) if p.strip()]
+        report = reading_report(GRAMMAR, paragraphs, examples=200)
+        pieces = {kind: sum(len(reader.pieces(reader.read(p, GRAMMAR), kind, params=", ".join(PARAMS[kind])))
+                            for p in paragraphs) for kind in PARAMS}
+        print(f"{name}: {report['read']} of {report['sentences']} sentences read ({report['not_read']} not read); "
+              f"statements per kind {report['statements']}; pieces (one per paragraph and kind) {pieces}")
+
+
+def table(path: Path) -> str:
+    """A markdown table of the rows in a --out file: one line per player, one cell per level."""
+    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    players = list(dict.fromkeys(r["player"] for r in rows))
+    levels = [lv for lv in LEVELS if any(r["level"] == lv for r in rows)]
+    out = ["| player | " + " | ".join(levels) + " |", "|---|" + "---|" * len(levels)]
+    for player in players:
+        cells = []
+        for level in levels:
+            r = next((r for r in rows if r["player"] == player and r["level"] == level), None)
+            cells.append("" if r is None else
+                         f"{r['win']:.2f} [{r['win_ci'][0]:.2f}, {r['win_ci'][1]:.2f}] W-D-L {r['wins']}-{r['draws']}-"
+                         f"{r['losses']}, GD {r['goal_diff']:+.2f} [{r['goal_diff_ci'][0]:+.2f}, "
+                         f"{r['goal_diff_ci'][1]:+.2f}], n={r['games']}")
+        out.append(f"| {player} | " + " | ".join(cells) + " |")
+    return "\n".join(out)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--games", type=int, default=40)
+    parser.add_argument("--games", type=int, default=20)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--players", nargs="+", default=["rule-based", "random", "random+override"])
     parser.add_argument("--levels", nargs="+", default=list(LEVELS))
     parser.add_argument("--max-steps", type=int, default=None, help="shorter matches (default: the full 3000)")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=int, default=7)
+    parser.add_argument("--out", type=Path, default=None, help="append one JSON line per cell to this file")
+    parser.add_argument("--table", type=Path, default=None, help="print the markdown table of an --out file")
+    parser.add_argument("--reading", action="store_true", help="print the reader's report on the book and paraphrase")
     args = parser.parse_args()
+    if args.table:
+        print(table(args.table))
+        return
+    if args.reading:
+        reading()
+        return
     start = time.perf_counter()
-    print(f"{args.games} matches per row, {args.max_steps or 3000} steps per match, {args.workers} workers")
+    print(f"{args.games} matches per row, {args.max_steps or 3000} steps per match, {args.workers} workers, "
+          f"seed {args.seed}")
     print(f"{'player':<34}{'level':<14}{'games':>6}{'win':>6}{'win 95% CI':>15}{'draw':>6}{'loss':>6}"
           f"{'GD/match':>9}{'GD 95% CI':>17}{'overr.':>7}{'wall s':>7}")
     rows: dict[str, list[float]] = {}
     with tempfile.TemporaryDirectory() as workspace:
-        for spec in args.players:
+        for entry in args.players:
+            label, _, spec = entry.rpartition("=")
             name, _, flag = spec.partition("+")
             if flag not in ("", "override"):
                 raise SystemExit(f"unknown player suffix {flag!r} in {spec!r}; only +override exists")
+            label = label or spec
             deps = _deps(name, workspace)
             for level in args.levels:
                 r = evaluate_football(name, level, args.games, seed=args.seed, workers=args.workers,
                                       override=bool(flag), max_steps=args.max_steps, **deps)
                 e = r.extra
-                label = r.policy if len(r.policy) <= 33 else "..." + r.policy[-30:]
-                print(f"{label:<34}{level:<14}{r.games:>6}{r.win:>6.2f}  [{r.win_ci[0]:.2f}, {r.win_ci[1]:.2f}]"
+                shown = label if len(label) <= 33 else "..." + label[-30:]
+                print(f"{shown:<34}{level:<14}{r.games:>6}{r.win:>6.2f}  [{r.win_ci[0]:.2f}, {r.win_ci[1]:.2f}]"
                       f"{r.draw:>6.2f}{r.loss:>6.2f}{e['goal_diff']:>9.2f}  [{e['goal_diff_ci_low']:5.2f}, "
                       f"{e['goal_diff_ci_high']:5.2f}]{e['overridden_fraction']:>7.2f}{e['wall_s']:>7.0f}", flush=True)
-                rows.setdefault(f"{label} {level.split('-')[0]}", []).append(r.win)
+                rows.setdefault(f"{shown} {level.split('-')[0]}", []).append(r.win)
+                if args.out:
+                    n = r.games
+                    with args.out.open("a") as f:
+                        f.write(json.dumps({
+                            "player": label, "spec": spec, "level": level, "games": n, "seed": args.seed,
+                            "max_steps": args.max_steps, "win": r.win, "draw": r.draw, "loss": r.loss,
+                            "wins": round(r.win * n), "draws": round(r.draw * n), "losses": round(r.loss * n),
+                            "win_ci": list(r.win_ci), "net": r.net, "net_ci": list(r.net_ci),
+                            "goal_diff": e["goal_diff"], "goal_diff_ci": [e["goal_diff_ci_low"], e["goal_diff_ci_high"]],
+                            "goals_for": e["goals_for"], "goals_against": e["goals_against"],
+                            "overridden_fraction": e["overridden_fraction"], "wall_s": e["wall_s"]}) + "\n")
     print("mean win rate over the three levels of each set:")
     for key, wins in rows.items():
         print(f"  {key:<40}{sum(wins) / len(wins):.3f}")

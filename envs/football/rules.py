@@ -2,9 +2,11 @@
 rules (when it fits -> what it does), tried in order. It plays from GRF's raw observation where one is at
 hand, else from the imaginary state (zone centres stand in for coordinates).
 
-Its thresholds come from measured matches against the paper's levels (benchmarks/football_eval.py):
-passing under pressure only in our own half, and shooting only from inside x 0.8, each raised the goals
-per match the most (from about 1 to about 3)."""
+Its thresholds come from measured matches against the paper's levels (benchmarks/football_eval.py, which then
+played seeds 0 on): passing under pressure only in our own half, and shooting only from inside x 0.8, each
+raised the goals per match the most (from about 1 to about 3). They were not retuned since; the evaluation
+table plays seeds those matches never used (`--seed 7`: 70,049 on). No simulated LLM role imports this module:
+it is a baseline, and the low-level controller of the override (appendix B.3)."""
 
 from __future__ import annotations
 
