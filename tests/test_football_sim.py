@@ -312,3 +312,41 @@ def test_scope_describes_each_piece_from_its_code():
     [scope] = ask("scope", "policy", pieces=pieces)["scopes"]
     assert "shot" in scope["description"] and "penalty area" in scope["description"]
     assert "active_player_zone" in scope["fields"]
+
+
+@pytest.mark.slow
+def test_rollouts_without_the_book_retrieve_nothing_and_imagine_other_data(clean_env: Path, tmp_path: Path):
+    """The no-book setting (rehearse.use_knowledge=false) through the real rollout: same initial states and
+    seeds, the book's knowledge in the store; without it no piece is used and nothing is rewarded."""
+    from uri_core.embed import Embedder
+    from uri_core.llm.cache import ResponseCache
+    from uri_core.llm.gateway import Gateway
+    from uri_core.rehearse.retrieve import Retriever
+    from uri_core.rehearse.rollout import Rehearsal, rollout_batch, trajectory_ids
+    from uri_core.rehearse.scope import scope_kind, scope_text
+    from uri_core.schemas import KINDS, Knowledge
+    from uri_core.settings import RehearseSettings, Settings
+    from uri_core.store import Store
+    from uri_core.understand.aggregate import piece_text
+
+    def rehearse(use_knowledge: bool) -> list:
+        home = tmp_path / f"ws-{use_knowledge}"
+        settings = Settings(home=home, sim=STRICT, backoff_base_s=0.01,
+                            rehearse=RehearseSettings(horizon=4, n_ret=15, use_knowledge=use_knowledge))
+        cache = ResponseCache(settings.llm_cache_path)
+        gateway, embedder, store = Gateway(settings, "football", cache), Embedder(cache=cache), Store(home)
+        for kind in KINDS:
+            pieces = [Knowledge(id=f"{kind}-{i}", kind=kind, round=0, title=p["title"], code=p["code"],
+                                segment_ids=[f"s-{i}"]) for i, p in enumerate(read(BOOK, kind))]
+            store.put_round(kind, 0, pieces, embedder.embed([piece_text(p) for p in pieces]))
+            scopes = gateway.run(scope_kind(pieces, kind, gateway, D, settings))
+            store.put_scopes(scopes, embedder.embed([scope_text(s) for s in scopes]))
+        r = Rehearsal(D, gateway, Retriever(store, embedder, "scope", 15), settings)
+        states = D.initial_states(6, seed=2)
+        return gateway.run(rollout_batch(r, trajectory_ids("football", 0, 6), states))
+
+    book, none = rehearse(True), rehearse(False)
+    assert all(t.knowledge_ids for t in book) and not any(t.knowledge_ids for t in none)
+    assert all(t.reward == 0.0 for t in none) and len({t.action for t in none}) > 5
+    first = {t.trajectory_id: t.action for t in book if t.step == 0}
+    assert first != {t.trajectory_id: t.action for t in none if t.step == 0}
