@@ -307,11 +307,16 @@ def test_llm_agent_has_no_book_and_llm_rag_reads_the_passages_it_is_given():
     assert rag == {P.ACTIONS["action_shot"]}
 
 
-def test_scope_describes_each_piece_from_its_code():
-    pieces = [dict(p, index=i) for i, p in enumerate(read("Shoot when you are in the box with the ball.", "policy"))]
+def test_scope_says_where_a_piece_applies_from_its_conditions_in_the_observations_words():
+    pieces = [dict(p, index=i) for i, p in enumerate(read("Shoot when you are in the box with the ball. "
+                                                          "When the opponents have the ball, go to the ball.",
+                                                          "policy"))]
     [scope] = ask("scope", "policy", pieces=pieces)["scopes"]
-    assert "shot" in scope["description"] and "penalty area" in scope["description"]
-    assert "active_player_zone" in scope["fields"]
+    shoot, press = scope["description"].split("; ")
+    assert "penalty area" in shoot and "owned by the Left team, by the player you control" in shoot
+    assert "owned by the Right team" in press and "active_player_zone" in scope["fields"]
+    renamed = [dict(p, title="anything", code=p["code"].replace("def ", "def z_")) for p in pieces]
+    assert ask("scope", "policy", pieces=renamed)["scopes"][0]["description"] == scope["description"]
 
 
 @pytest.mark.slow

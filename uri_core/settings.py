@@ -144,9 +144,11 @@ PRESETS |= {
     "football-paper": {"rehearse": {"trajectories": 7500},  # x horizon 10 = the paper's 75,000 transitions
                        "evaluate": {"games": 40, "env": _FOOTBALL_EVAL}},
     "football-demo": {
-        # 1,200 trajectories (12,000 transitions): with 300 the policy won 8% at the paper's levels, with
-        # 1,200 45% (README, "Measured results"); rehearsal is most of the demo's half hour
-        "rehearse": {"trajectories": 1200, "batch_size": 100},
+        # 1,200 trajectories (12,000 transitions); rehearsal is most of the demo's time. n_ret 40 retrieves every
+        # piece the shipped book gives (30 policy): the embedding of a football state text is dominated by its
+        # 22 player lines (two states' texts have cosine 0.98 on average), so the top 15 were the same 15 pieces
+        # for every state and "go to the ball" was never among them; the pieces' own conditions decide instead
+        "rehearse": {"trajectories": 1200, "batch_size": 100, "n_ret": 40},
         "introspect": {"n_ens": 5, "ens_epochs": 30, "steps": 2000, "checkpoint_interval": 500, "lr": 3e-4,
                        "alpha": 5.0},
         # short matches and no LLM behaviour games (each of their steps costs two LLM calls): the full

@@ -28,6 +28,7 @@ reward comes from the reward knowledge alone: no rule that applies, no reward (0
 
 from __future__ import annotations
 
+import ast
 import copy
 import math
 import random
@@ -53,8 +54,7 @@ from uri_core.domain import InvalidState
 from uri_core.llm.sim import SimRequest
 from uri_core.settings import SimSettings
 from uri_core.sim import reader
-from uri_core.sim.describe import describe
-from uri_core.sim.pseudocode import Interpreter, frozen
+from uri_core.sim.pseudocode import Interpreter, InterpretError, frozen, functions
 from uri_core.sim.rules import (
     Effects,
     bind_composers,
@@ -394,6 +394,50 @@ GLOSSARY: tuple[tuple[str, str], ...] = (
     (r"opponents_near\(nxt, ball_zone\(nxt\)\) >= (\d)", r"\1 or more opponents within a zone of the receiver"),
     (r"in_opponent_half\(ball_zone\(nxt\)\)", "the ball ends in the opponent's half"),
 )
+# the situation a rule's conditions test, in the words of the observation text (state.to_text), for retrieval
+SITUATION: tuple[tuple[str, str], ...] = (
+    (r"\bnot i_have_ball\(obs\)", "the ball is not owned by the player you control"),
+    (r"\bi_have_ball\(obs\)", "the ball is owned by the Left team, by the player you control"),
+    (r"\bteammate_has_ball\(obs\)", "the ball is owned by the Left team, by another Left player"),
+    (r"\bnot we_have_ball\(obs\)", "the ball is not owned by the Left team"),
+    (r"\bwe_have_ball\(obs\)", "the ball is owned by the Left team"),
+    (r"\bnot they_have_ball\(obs\)", "the ball is not owned by the Right team"),
+    (r"\bthey_have_ball\(obs\)", "the ball is owned by the Right team"),
+    (r"\bball_is_loose\(obs\)", "the ball is owned by no team (the ball is loose)"),
+    (r"game_mode\(obs\) == '(\w+)'", r"game mode: \1"), (r"game_mode\(obs\) in \(([^)]*)\)", r"game mode: one of \1"),
+    (r"game_mode\(obs\) != 'Normal'", "game mode: a set piece, not Normal"),
+    (r"my_role\(obs\) == '(\w+)'", r"you control a Left \1"),
+    (r"my_role\(obs\) in \(([^)]*)\)", r"you control a Left player who is one of \1"),
+    *[(pattern, words.replace("in his", "you are in your").replace("near his", "you are near your"))
+      for pattern, words in GLOSSARY if "my_zone" in pattern or "opponents_near" in pattern or "space_ahead" in pattern],
+    (r"score_difference\(obs\) > 0", "the Left team leads on the score"),
+    (r"score_difference\(obs\) < 0", "the Left team trails on the score"),
+    (r"minute\(obs\) >= 75", "late in the match (time after 75 minutes)"), (r"not sprinting\(obs\)", "not sprinting"),
+    (r"sprinting\(obs\)", "sticky actions: Sprint"), (r"dribbling\(obs\)", "sticky actions: Dribble"),
+    (r"on_ball_path\(obs\)", "you are on the path of the Right player who owns the ball"),
+)
+
+
+def situation(code: str) -> str:
+    """Where a piece applies, from the conditions of its rules only, in the observation's words: what the
+    simulated scope role says (the action a rule takes is not part of the situation it applies in)."""
+    try:
+        rules = functions(code)
+    except InterpretError:
+        return ""
+    said: list[str] = []
+    for fn in rules:
+        tests = [stmt.test for stmt in fn.body if isinstance(stmt, ast.If)]
+        parts = []
+        for test in tests:
+            text = ast.unparse(test)
+            for pattern, words in SITUATION:
+                text = re.sub(pattern, words, text)
+            parts.append(re.sub(r"\s+", " ", text).strip())
+        said.append(" and ".join(parts) if parts else "any situation")
+    return "; ".join(dict.fromkeys(said))
+
+
 _FIELDS = (("game_mode", "game_mode"), ("have_ball", "ball_ownership"), ("ball_is_loose", "ball_ownership"),
            ("my_zone", "active_player_zone"), ("my_role", "active_player_role"), ("ball_zone", "ball_zone"),
            ("opponents_near", "nearest opponents"), ("space_ahead", "nearest opponents"), ("score", "score"),
@@ -461,7 +505,7 @@ class FootballResponder:
         scopes = []
         for pos, piece in enumerate(request.json("pieces", [])):
             code = str(piece.get("code", ""))
-            said = describe(code, GLOSSARY) or f"where '{piece.get('title', 'this piece')}' applies"
+            said = situation(code) or f"where '{piece.get('title', 'this piece')}' applies"
             fields = list(dict.fromkeys(name for key, name in _FIELDS if key in code)) or ["game_mode", "ball_zone"]
             scopes.append({"index": int(piece.get("index", pos)), "description": said, "fields": fields})
         return {"scopes": scopes}
