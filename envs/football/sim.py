@@ -55,6 +55,7 @@ from uri_core.llm.sim import SimRequest
 from uri_core.settings import SimSettings
 from uri_core.sim import reader
 from uri_core.sim.pseudocode import Interpreter, InterpretError, frozen, functions
+from uri_core.sim.roles import aggregate, extract
 from uri_core.sim.rules import (
     Effects,
     bind_composers,
@@ -63,12 +64,10 @@ from uri_core.sim.rules import (
     expand,
     first_value,
     knowledge_codes,
-    merge,
     rng_choice,
     runnable,
 )
 
-_CONTINUES = re.compile(r"(:|as follows\.?|the following\.?)\s*$", re.IGNORECASE)
 GRAMMAR = FootballGrammar()
 PARAMS = {"policy": ("obs",), "dynamics": ("obs", "action", "nxt"), "reward": ("obs", "action", "nxt")}
 _DIRECTION_STICKY = set(STICKY_OF_DIRECTION.values())
@@ -472,34 +471,10 @@ class FootballResponder:
 
     # ------------------------------------------------------------------ understanding
     def _extract(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
-        kind = request.sections.get("knowledge_type", "").strip()
-        if kind not in PARAMS:
-            raise ValueError(f"extract needs <knowledge_type> policy, dynamics or reward, got {kind!r}")
-        text = request.sections.get("text", "")
-        last = [p for p in re.split(r"\n\s*\n", text.strip()) if p.strip()]
-        if last and _CONTINUES.search(last[-1].strip()):
-            return {"status": "more", "thought": "The text announces an explanation it does not yet give.",
-                    "snippets": []}
-        reading = reader.read(text, GRAMMAR)
-        snippets = [{"title": title, "code": code}
-                    for title, code in reader.pieces(reading, kind, params=", ".join(PARAMS[kind]))]
-        said = f"I read {len(reading.read)} of {len(reading.sentences)} sentences"
-        if not snippets:
-            return {"status": "none", "thought": f"{said}; none teaches the {kind} of the game.", "snippets": []}
-        return {"status": "knowledge", "thought": f"{said}; {len(snippets)} paragraph(s) teach the {kind}.",
-                "snippets": snippets}
+        return extract(request.sections, GRAMMAR, PARAMS)
 
     def _aggregate(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
-        kind = request.sections.get("knowledge_type", "").strip() or "policy"
-        pieces = request.json("pieces", [])
-        codes = [str(p.get("code", "")) for p in pieces]
-        title = "; ".join(dict.fromkeys(str(p.get("title", "")).strip() for p in pieces if p.get("title")))[:160]
-        merged = merge(codes, kind, title or kind)
-        if merged is None:
-            return {"thought": "None of the codes parses; I keep them as they are.",
-                    "snippets": [{"title": str(p.get("title", "")), "code": str(p.get("code", ""))} for p in pieces]}
-        return {"thought": f"Merged {len(pieces)} codes into one, each statement once.",
-                "snippets": [{"title": merged[0], "code": merged[1]}]}
+        return aggregate(request.sections.get("knowledge_type", "").strip() or "policy", request.json("pieces", []))
 
     def _scope(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         scopes = []
