@@ -321,5 +321,7 @@ def test_football_presets_apply_only_to_football():
     tiny = Settings(preset=preset_for("football", "tiny"))
     assert tiny.evaluate.env == {"override": True, "max_steps": 100} and tiny.rehearse.trajectories == 8
     paper = Settings(preset=preset_for("football", "paper"))
-    assert paper.rehearse.trajectories * paper.rehearse.horizon == 75_000 and paper.evaluate.games == 40
+    assert paper.rehearse.trajectories * paper.rehearse.horizon == 75_000
+    assert (paper.introspect.n_ens, paper.introspect.ens_epochs, paper.introspect.alpha) == (20, 50, 60.0)
+    assert paper.evaluate.opponents == ["paper-easy", "paper-medium", "paper-hard"] and paper.evaluate.env["override"]
     assert Settings(preset="tiny").evaluate.env == {}

@@ -19,7 +19,7 @@ import pytest
 from envs.football import FootballDomain
 from envs.football import primitives as P
 from envs.football import state as S
-from envs.football.sim import GRAMMAR, PARAMS, FootballResponder, imagine, policy_action
+from envs.football.sim import GRAMMAR, PARAMS, FootballResponder, imagine, mirror, policy_action
 from uri_core.llm.sim import parse_request
 from uri_core.prompts import build
 from uri_core.settings import SimSettings
@@ -221,6 +221,60 @@ def test_shots_score_at_the_knowledge_rate_else_at_the_uninformed_one():
     near = sum(imagine(carrier([19, 6]), 12, book, random.Random(s))[0]["score"][0] for s in range(400))
     far = sum(imagine(carrier([5, 6]), 12, book, random.Random(s))[0]["score"][0] for s in range(400))
     assert near > 2 * far                                         # "the chance of scoring falls with distance"
+
+
+def their_carrier(zone, owner=20, **over) -> dict:
+    """Their player `owner` owns the ball at `zone`; our player 9 is active far from it."""
+    st = blank(**over)
+    st[f"player_{owner}"]["zone"] = list(zone)
+    st.update(ball_ownership=2, ball_ownership_player=owner, ball_zone=list(zone))
+    return S.canonical(st)
+
+
+def test_the_opponents_go_for_the_ball_and_their_carrier_runs_at_our_goal():
+    loose = S.canonical(blank(ball_zone=[14, 8]))
+    nxt, _ = imagine(loose, 0, [], random.Random(0))
+    chaser = P.nearest_opponent(loose, [14, 8])
+    assert nxt[f"player_{chaser}"]["direction"] == P.direction_to(loose[f"player_{chaser}"]["zone"], [14, 8])
+    still = [i for i in range(11, 22) if i != chaser]
+    assert all(nxt[f"player_{i}"]["zone"] == loose[f"player_{i}"]["zone"] for i in still)   # they face nowhere
+    state = their_carrier([9, 6])
+    nxt, _ = imagine(state, 0, [], random.Random(0))
+    assert nxt["player_20"]["zone"] == [8, 6] and nxt["ball_zone"] == [8, 6] and nxt["ball_ownership_player"] == 20
+
+
+def test_their_shots_are_judged_by_our_shot_knowledge_seen_from_their_end():
+    box = their_carrier([2, 6])
+    rule = ["def shots(obs, action, nxt):\n    if is_shot(action) and in_opponent_box(my_zone(obs)):\n"
+            "        return goal_chance(0.9)"]
+    results = [imagine(box, 0, rule, random.Random(s))[0] for s in range(300)]
+    conceded = sum(r["score"] == [0, 1] for r in results)
+    assert 0.83 < conceded / 300 < 0.97                 # their box position is our opponent box, seen from their end
+    saved = [r for r in results if r["score"] == [0, 0]]
+    assert saved and all(r["ball_ownership_player"] == 0 and r["active_player"] == 0 for r in saved)  # our keeper
+    uninformed = sum(imagine(box, 0, [], random.Random(s))[0]["score"][1] for s in range(400))
+    assert 0.05 < uninformed / 400 < 0.15              # DEFAULT_SHOT
+    outside = their_carrier([6, 6])
+    assert not any(imagine(outside, 0, rule, random.Random(s))[0]["score"][1] for s in range(50))
+
+
+def test_the_mirror_turns_the_pitch_round_and_back():
+    state = their_carrier([3, 2], sticky_actions=[])
+    seen = mirror(state, 20)
+    assert seen["player_9"]["zone"] == [18, 11] and seen["player_9"]["team"] == "Left"
+    assert seen["ball_ownership"] == 1 and seen["ball_ownership_player"] == 9 and seen["active_player"] == 9
+    assert P.in_opponent_box(P.my_zone(seen)) == P.in_own_box([3, 2]) and P.i_have_ball(seen)
+    back = mirror(seen, 9)
+    assert {k: v for k, v in back.items() if k.startswith("player_") or k.startswith("ball")} == \
+        {k: v for k, v in state.items() if k.startswith("player_") or k.startswith("ball")}
+
+
+def test_a_dribble_switches_the_dribble_on_then_carries_the_ball_towards_goal():
+    dribble = compose("policy", codes("With the ball, dribble.", "policy"), params=("obs",))
+    state = carrier([12, 4])
+    assert act(state, dribble) == P.ACTIONS["action_dribble"]
+    on = S.canonical({**state, "sticky_actions": ["Dribble"]})
+    assert act(on, dribble) == P.move_towards(on, P.OPPONENT_GOAL)
 
 
 def test_after_a_goal_the_knowledge_says_who_kicks_off():

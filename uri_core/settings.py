@@ -145,8 +145,14 @@ PRESETS: dict[str, dict[str, Any]] = {
 # Football's matches are long (3000 steps, ~17 s each) and every rehearsal step costs ~5 LLM calls.
 _FOOTBALL_EVAL = {"override": True}  # appendix B.3's low-level control, on as in the paper
 PRESETS |= {
-    "football-paper": {"rehearse": {"trajectories": 7500},  # x horizon 10 = the paper's 75,000 transitions
-                       "evaluate": {"games": 40, "env": _FOOTBALL_EVAL}},
+    # The paper's scale: 7,500 trajectories x horizon 10 = 75,000 transitions, its ensemble (20 x 50 epochs) and
+    # CIQL (alpha 60, 20,000 steps), on both cores (torch_threads 2 halves the ensemble's 40 minutes). n_ret 40 for
+    # the demo's reason. The evaluation is cut to fit the hour (README, "Football"): 4 checkpoints x 6 matches at
+    # the paper's three levels, no LLM behaviour matches; benchmarks/football_eval.py plays the 20-match table.
+    "football-paper": {"rehearse": {"trajectories": 7500, "n_ret": 40},
+                       "introspect": {"torch_threads": 2, "checkpoint_interval": 5000},
+                       "evaluate": {"games": 6, "behaviour_games": 0,
+                                    "opponents": ["paper-easy", "paper-medium", "paper-hard"], "env": _FOOTBALL_EVAL}},
     "football-demo": {
         # 1,200 trajectories (12,000 transitions); rehearsal is most of the demo's time. n_ret 40 retrieves every
         # piece the shipped book gives (30 policy): the embedding of a football state text is dominated by its

@@ -29,6 +29,7 @@ simulator knows of the game besides the mechanics its sim_info states:
 | `angle_to_goal(z)` | degrees between straight at the opponent's goal (0) and the line from z to it |
 | `direction_to(a, b)` | the compass direction from zone a to zone b ("east" ... or "none") |
 | `move_towards(obs, z)` | the movement action taking the active player one zone towards z (idle if there) |
+| `dribble_towards(obs, z)` | a dribble towards z: the dribble switched on (`action_dribble`) while it is off, then the movement towards z |
 | `teammates(obs)`, `opponents(obs)` | our players other than the active one; the opponents |
 | `nearest_opponent(obs, z=None)`, `nearest_teammate(obs, z=None)` | the index nearest zone z (default: the active player's) |
 | `distance_to_nearest_opponent(obs)`, `distance_to_nearest_teammate(obs)` | metres, from the active player |
@@ -223,6 +224,11 @@ def move_towards(obs: Any, z: Zone) -> int:
     return ACTIONS["action_idle"] if direction == "none" else _MOVE_OF[direction]
 
 
+def dribble_towards(obs: Any, z: Zone) -> int:
+    # in the action set a dribble is a sticky modifier: it chooses no direction, the movement carries the ball
+    return move_towards(obs, z) if dribbling(obs) else ACTIONS["action_dribble"]
+
+
 # ------------------------------------------------------------------------------------------ players
 
 def teammates(obs: Any) -> list[int]:
@@ -348,7 +354,7 @@ _FUNCTIONS = (zone_of, role_of, my_zone, my_role, facing, ball_zone, ball_owner,
               teammate_has_ball, they_have_ball, ball_is_loose, sprinting, dribbling, is_move, is_pass, is_shot,
               in_own_half, in_opponent_half, in_own_box, in_opponent_box, near_own_box, near_opponent_box, on_wing,
               in_front_of_goal, distance, distance_to_goal, distance_to_own_goal, angle_to_goal, direction_to,
-              move_towards, teammates, opponents, nearest_opponent, nearest_teammate, distance_to_nearest_opponent,
+              move_towards, dribble_towards, teammates, opponents, nearest_opponent, nearest_teammate, distance_to_nearest_opponent,
               distance_to_nearest_teammate, opponents_near, teammates_near, space_ahead, teammate_in_direction,
               on_ball_path, game_mode, minute, score_difference, scored, conceded, lost_ball, won_ball,
               gained_ground, falls_with)

@@ -7,9 +7,10 @@ clause as one of three things, and writes pseudocode over envs/football/primitiv
 - an instruction (an imperative, "should", or a player in the present tense: "defenders retreat") gives
   policy rules `def rule(obs)`: under the clause's conditions, the action each verb names
   (`return action_shot`, `return move_towards(obs, OWN_GOAL)`), or `avoid(action)` where it is negated or
-  set aside ("never", "do not", "rather than"). A verb carries what it needs: one that plays the ball needs
-  the ball (`i_have_ball(obs)`), one that goes for it needs the ball not ours; at a set piece the taker needs
-  only that it is not the opponents' ball.
+  set aside ("never", "do not", "rather than"). To dribble is to run with the ball under close control, towards
+  the opponent's goal: `dribble_towards(obs, OPPONENT_GOAL)`. A verb carries what it needs: one that plays the
+  ball needs the ball (`i_have_ball(obs)`), one that goes for it needs the ball not ours; at a set piece the
+  taker needs only that it is not the opponents' ball.
 - a statement of worth ("... is the worst outcome", "is encouraging") gives a reward rule
   `def rule(obs, action, nxt)` returning -2..2 where the event it names happened.
 - a statement of fact about passes, shots, tackles and restarts gives a dynamics rule
@@ -230,7 +231,7 @@ LEXICON: tuple[tuple[str, str], ...] = (
 ACTION = {
     "SHOOT": "action_shot", "PASS": "action_short_pass", "SHORT_PASS": "action_short_pass",
     "LONG_PASS": "action_long_pass", "HIGH_PASS": "action_high_pass", "CLEAR": "action_long_pass",
-    "DRIBBLE": "action_dribble", "SPRINT": "action_sprint", "RELEASE_SPRINT": "action_release_sprint",
+    "DRIBBLE": "dribble_towards(obs, OPPONENT_GOAL)", "SPRINT": "action_sprint", "RELEASE_SPRINT": "action_release_sprint",
     "SLIDE": "action_sliding", "STAND": "action_idle",
     "RUN_GOAL": "move_towards(obs, OPPONENT_GOAL)",
     "CUT_INSIDE": "move_towards(obs, [my_zone(obs)[0] + 1, 6])",
@@ -367,7 +368,7 @@ def _action_phrases(tokens: list[Token]) -> list[Phrase]:
 
 
 _STILL = {"SPRINT", "RELEASE_SPRINT", "STAND", "SHOOT", "PASS", "SHORT_PASS", "LONG_PASS", "HIGH_PASS", "CLEAR",
-          "DRIBBLE", "SLIDE"}
+          "SLIDE"}
 _LOCATION = {"in", "inside", "within", "from", "near", "on", "at", "outside", "around"}
 
 

@@ -10,14 +10,17 @@ What the simulator knows of football is the primitives and the mechanics that si
 the owner carries the ball; a loose ball rolls one zone a step in its direction and a player in its zone takes
 it; a pass goes to a teammate in the passer's direction; a shot goes in or the defending goalkeeper has the
 ball; after a goal play restarts at the centre spot with a kick-off; the match ends at step 3000. It knows
-nothing of the rule-based AI or of GRF's opponents: the opponents keep running in their direction and never
-shoot. The dynamics knowledge decides, where it speaks:
+nothing of the rule-based AI or of GRF's opponents. The opponents play the objective sim_info gives any side
+(its agent hint, seen from their end): the one nearest the ball goes to it, their ball carrier runs at our goal
+and shoots from our penalty area, and the others keep running in their direction. The laws are the same for
+both sides, so the knowledge about our shots is asked about theirs from their end (the state turned half a
+circle, `mirror`). The dynamics knowledge decides, where it speaks:
 
 | part of the step | the knowledge's answer | where the book is silent (uninformed default) |
 |---|---|---|
 | who receives a pass | `pass_to(player)` | any teammate within 90 degrees of the passer's direction, uniformly (any teammate if none) |
 | whether a pass is cut out | `intercepted(chance)`, by the opponent nearest the receiver | never |
-| whether a shot goes in | `goal_chance(chance)` | one time in ten, wherever it is taken |
+| whether a shot goes in (ours, or theirs from their end) | `goal_chance(chance)` | one time in ten, wherever it is taken |
 | whether our carrier loses a contested ball | `loses_ball(chance)` | a coin flip each step an opponent shares his zone |
 | whether a slide wins the ball | `wins_ball(chance)` | a coin flip when the slider is in the carrier's zone or on his path |
 | the restart after a goal | `restart(mode)` and `kickoff_by('conceding')` | a kick-off at the centre spot (sim_info), the ball loose there |
@@ -143,7 +146,7 @@ class Imagination:
     """The dynamics rules of one request, asked about one part of the step at a time."""
 
     def __init__(self, codes: list[str], state: dict[str, Any], action: int, rng: random.Random) -> None:
-        self.obs, self.action, self.rng = frozen(state), action, rng
+        self.codes, self.obs, self.action, self.rng = codes, frozen(state), action, rng
         self.effects = Effects()
         interp = interpreter(rng, self.effects)
         self.rules = expand(runnable(codes, interp, "dynamics"), (self.obs, action, self.obs), "dynamics")
@@ -179,6 +182,44 @@ def _in_direction(state: dict[str, Any], passer: int) -> list[int]:
     ahead = [i for i in mates if (state[f"player_{i}"]["zone"][0] - here[0]) * dx * P.ZONE_X_M
              + (state[f"player_{i}"]["zone"][1] - here[1]) * dy * P.ZONE_Y_M > 0]
     return ahead or mates
+
+
+_OPPOSITE = {"east": "west", "northeast": "southwest", "north": "south", "northwest": "southeast", "west": "east",
+             "southwest": "northeast", "south": "north", "southeast": "northwest", "none": "none"}
+
+
+def mirror(state: dict[str, Any], active: int) -> dict[str, Any]:
+    """The state seen from the other end, with player `active` (a Right player) as the one in control: the teams
+    swap (player i is player i - 11 and back), zone (x, y) is (21 - x, 13 - y) and every direction turns round."""
+    def turn(z: list[int]) -> list[int]:
+        return [N_ZONES_X + 1 - z[0], N_ZONES_Y + 1 - z[1]]
+
+    seen = copy.deepcopy(state)
+    for i in range(22):
+        p = state[f"player_{i}"]
+        seen[f"player_{(i + 11) % 22}"] = {**p, "team": "Left" if i >= 11 else "Right", "zone": turn(p["zone"]),
+                                          "direction": _OPPOSITE[p["direction"]]}
+    owner = state["ball_ownership_player"]
+    seen.update(score=list(reversed(state["score"])), ball_zone=turn(state["ball_zone"]),
+                ball_direction=_OPPOSITE[state["ball_direction"]], ball_ownership=(0, 2, 1)[state["ball_ownership"]],
+                ball_ownership_player=-1 if owner < 0 else (owner + 11) % 22, active_player=(active + 11) % 22,
+                active_player_role=state[f"player_{active}"]["role"], sticky_actions=[])
+    return seen
+
+
+def _opponents_play(state: dict[str, Any], nxt: dict[str, Any]) -> int | None:
+    """The opponents' part of the step where the book is silent: the one nearest the ball turns to it, their
+    carrier turns to our goal; the carrier who stands in our penalty area shoots (returned)."""
+    owner = state["ball_ownership_player"]
+    if owner >= 11:
+        here = state[f"player_{owner}"]["zone"]
+        if P.in_own_box(here):
+            return owner
+        nxt[f"player_{owner}"]["direction"] = P.direction_to(here, P.OWN_GOAL)
+        return None
+    chaser = P.nearest_opponent(frozen(state), state["ball_zone"])
+    nxt[f"player_{chaser}"]["direction"] = P.direction_to(state[f"player_{chaser}"]["zone"], state["ball_zone"])
+    return None
 
 
 def _keeper(state: dict[str, Any], team: str) -> int:
@@ -221,6 +262,9 @@ def imagine(state: dict[str, Any], action: int, codes: list[str], rng: random.Ra
     if owner == active and P.is_shot(action):
         return _shot(state, nxt, know, story)
 
+    shooter = _opponents_play(state, nxt)
+    if shooter is not None:
+        return _their_shot(state, nxt, know, shooter, story)
     for i in range(22):
         p = nxt[f"player_{i}"]
         p["zone"] = _step_zone(p["zone"], p["direction"])
@@ -270,6 +314,22 @@ def _shot(state: dict[str, Any], nxt: dict[str, Any], know: Imagination, story: 
             f": goal (chance {chance:.2f} from {source})"
     _give(nxt, _keeper(nxt, "Right"))
     return _finish(nxt), story + f": no goal (chance {chance:.2f} from {source}); the goalkeeper has the ball"
+
+
+def _their_shot(state: dict[str, Any], nxt: dict[str, Any], know: Imagination, shooter: int,
+                story: str) -> tuple[dict[str, Any], str]:
+    seen = Imagination(know.codes, mirror(state, shooter), P.SHOT, know.rng)
+    chance, stated = seen.chance(GoalChance, mirror(nxt, shooter), DEFAULT_SHOT)
+    source = "the knowledge, from their end" if stated else "an uninformed guess"
+    if know.rng.random() < chance:
+        nxt["score"] = [state["score"][0], state["score"][1] + 1]
+        return _finish(_restart(nxt, know, conceding="Left")), story + \
+            f"; player {shooter} shoots: goal for the Right team (chance {chance:.2f} from {source})"
+    keeper = _keeper(nxt, "Left")
+    _give(nxt, keeper)
+    nxt["active_player"] = keeper
+    return _finish(nxt), story + f"; player {shooter} shoots: no goal (chance {chance:.2f} from {source}); " \
+                                 f"our goalkeeper has the ball"
 
 
 def _restart(nxt: dict[str, Any], know: Imagination, conceding: str) -> dict[str, Any]:
@@ -379,6 +439,7 @@ GLOSSARY: tuple[tuple[str, str], ...] = (
     (r"move_towards\(obs, \[my_zone\(obs\)\[0\] \+ 1, 6\]\)", "cut inside towards the centre"),
     (r"move_towards\(obs, \[my_zone\(obs\)\[0\] \+ 1, my_zone\(obs\)\[1\]\]\)", "move up one zone"),
     (r"move_towards\(obs, zone_of\(obs, nearest_opponent\(obs\)\)\)", "mark the nearest opponent"),
+    (r"dribble_towards\(obs, OPPONENT_GOAL\)", "dribble towards the opponent's goal"),
     (r"\bavoid\(action_(\w+)\)", r"never \1"), (r"\baction_(\w+)", r"\1"),
     (r"is_shot\(action\)", "a shot"), (r"is_pass\(action\)", "a pass"), (r"action == (\w+)", r"the action \1"),
     (r"scored\(obs, nxt\)", "the Left team scores"), (r"conceded\(obs, nxt\)", "the Right team scores"),
