@@ -239,7 +239,7 @@ def play(domain: str = typer.Argument("tictactoe"), policy: str = typer.Option(N
         found = s.workspace / "reports" / "introspect.json"
         if not found.exists():
             fail(f"no trained policy in {s.workspace}: run `uri run {domain}` first or pass --policy", FAILED)
-        policy = json.loads(found.read_text())["checkpoints"][-1]
+        policy = str(s.workspace / json.loads(found.read_text())["checkpoints"][-1])
     if not Path(policy).exists():
         fail(f"no policy file {policy}")
     from flows.play import play_terminal

@@ -107,5 +107,5 @@ def evaluate_flow(domain: str, preset: str = "demo", model: str | None = None, w
     found = settings.workspace / "reports" / "introspect.json"
     if not found.exists():
         raise RuntimeError(f"no {found}: run the introspect stage first")
-    checkpoints = json.loads(found.read_text())["checkpoints"]
+    checkpoints = [str(settings.workspace / p) for p in json.loads(found.read_text())["checkpoints"]]
     return run_evaluate(domain, settings, checkpoints)

@@ -109,7 +109,9 @@ def run_introspect(domain: str, settings: Settings) -> dict[str, Any]:
               "checkpoints": checkpoints, "seconds": round(time.perf_counter() - started, 2)}
     create_markdown_artifact(key="introspect-summary", markdown="# Introspection\n\n" + markdown_table(
         [{k: v for k, v in result.items() if k != "checkpoints"}]))
-    write_json(settings.workspace / "reports" / "introspect.json", result)
+    # the report names checkpoints inside the workspace, so a moved or copied workspace still finds its own
+    write_json(settings.workspace / "reports" / "introspect.json",
+               {**result, "checkpoints": [str(Path(p).relative_to(settings.workspace)) for p in checkpoints]})
     return result
 
 

@@ -137,6 +137,16 @@ def test_missing_api_key_is_named_before_any_call(make_gateway, monkeypatch):
     assert gw.usage() == []
 
 
+def test_a_missing_key_of_a_common_provider_is_refused_without_importing_litellm():
+    code = ("import os, sys\nos.environ.pop('ANTHROPIC_API_KEY', None); os.environ.pop('ANTHROPIC_AUTH_TOKEN', None)\n"
+            "from uri_core.llm.credentials import check_credentials\nfrom uri_core.settings import Settings\n"
+            "s = Settings(model='anthropic/claude-3-5-haiku-latest')\n"
+            "try:\n    check_credentials(s, 'tictactoe', ['policy'])\nexcept Exception as e:\n    print(e)\n"
+            "print('litellm' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120).stdout.split("\n")
+    assert "needs ANTHROPIC_API_KEY or ANTHROPIC_AUTH_TOKEN" in out[0] and out[1] == "False"
+
+
 # ---------------------------------------------------------------- cache
 
 _CHILD = """

@@ -114,7 +114,7 @@ def test_a_changed_evaluation_setting_reruns_nothing_before_it(prefect_harness: 
     assert checkpoints(run_copy) == trained  # no training
     assert {r["opponent"] for r in summary["evaluation"]} == {"random"}
     introspected = json.loads((run_copy / "reports" / "introspect.json").read_text())
-    assert all(Path(p).is_file() and Path(p).is_relative_to(run_copy) for p in introspected["checkpoints"])
+    assert all(not Path(p).is_absolute() and (run_copy / p).is_file() for p in introspected["checkpoints"])
 
 
 def test_deleted_checkpoints_are_trained_again_and_nothing_else(prefect_harness: None, clean_env: Path,
