@@ -9,7 +9,6 @@ flows.cli registers COMMANDS on the app.
 
 from __future__ import annotations
 
-import json
 import logging
 import time
 import traceback
@@ -236,10 +235,12 @@ def play(domain: str = typer.Argument("tictactoe"), policy: str = typer.Option(N
     """Play O against a trained policy in the terminal."""
     s = _checked(domain, preset, None, workspace, book)
     if policy is None:
-        found = s.workspace / "reports" / "introspect.json"
-        if not found.exists():
+        from flows.reports import introspected_checkpoints
+
+        checkpoints = introspected_checkpoints(s.workspace)
+        if not checkpoints:
             fail(f"no trained policy in {s.workspace}: run `uri run {domain}` first or pass --policy", FAILED)
-        policy = str(s.workspace / json.loads(found.read_text())["checkpoints"][-1])
+        policy = checkpoints[-1]
     if not Path(policy).exists():
         fail(f"no policy file {policy}")
     from flows.play import play_terminal

@@ -8,7 +8,6 @@ matches otherwise.
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 from typing import Any
@@ -19,7 +18,7 @@ from prefect.artifacts import create_markdown_artifact
 from flows.caching import worth_retrying
 from flows.common import Runtime, markdown_table, runtime
 from flows.preflight import settings_for
-from flows.reports import plot_evaluation, write_json
+from flows.reports import introspected_checkpoints, plot_evaluation, write_json
 from uri_core.domain import Opponent
 from uri_core.evaluate import exact_match, load_player, play_match
 from uri_core.rehearse.behaviour import BehaviourPlayer
@@ -104,8 +103,7 @@ def run_evaluate(domain: str, settings: Settings, checkpoints: list[str]) -> lis
 def evaluate_flow(domain: str, preset: str = "demo", model: str | None = None, workspace: str | None = None,
                   overrides: dict[str, Any] | None = None) -> list[dict[str, Any]]:
     settings = settings_for(domain, preset, model, workspace, overrides)
-    found = settings.workspace / "reports" / "introspect.json"
-    if not found.exists():
-        raise RuntimeError(f"no {found}: run the introspect stage first")
-    checkpoints = [str(settings.workspace / p) for p in json.loads(found.read_text())["checkpoints"]]
+    checkpoints = introspected_checkpoints(settings.workspace)
+    if checkpoints is None:
+        raise RuntimeError(f"no {settings.workspace / 'reports' / 'introspect.json'}: run the introspect stage first")
     return run_evaluate(domain, settings, checkpoints)

@@ -18,6 +18,14 @@ def write_json(path: Path, obj: Any) -> None:
     os.replace(tmp, path)
 
 
+def introspected_checkpoints(workspace: Path) -> list[str] | None:
+    """The checkpoint files reports/introspect.json names (inside the workspace), or None without the report."""
+    found = workspace / "reports" / "introspect.json"
+    if not found.exists():
+        return None
+    return [str(workspace / p) for p in json.loads(found.read_text())["checkpoints"]]
+
+
 def usage_delta(before: list[dict[str, Any]], after: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Per (stage, role, model), what the usage ledger gained between two readings."""
     old = {(r["stage"], r["role"], r["model"]): r for r in before}

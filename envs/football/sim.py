@@ -207,7 +207,7 @@ def mirror(state: dict[str, Any], active: int) -> dict[str, Any]:
     return seen
 
 
-def _opponents_play(state: dict[str, Any], nxt: dict[str, Any]) -> int | None:
+def _opponents_play(state: dict[str, Any], obs: Any, nxt: dict[str, Any]) -> int | None:
     """The opponents' part of the step where the book is silent: the one nearest the ball turns to it, their
     carrier turns to our goal; the carrier who stands in our penalty area shoots (returned)."""
     owner = state["ball_ownership_player"]
@@ -217,7 +217,7 @@ def _opponents_play(state: dict[str, Any], nxt: dict[str, Any]) -> int | None:
             return owner
         nxt[f"player_{owner}"]["direction"] = P.direction_to(here, P.OWN_GOAL)
         return None
-    chaser = P.nearest_opponent(frozen(state), state["ball_zone"])
+    chaser = P.nearest_opponent(obs, state["ball_zone"])
     nxt[f"player_{chaser}"]["direction"] = P.direction_to(state[f"player_{chaser}"]["zone"], state["ball_zone"])
     return None
 
@@ -262,7 +262,7 @@ def imagine(state: dict[str, Any], action: int, codes: list[str], rng: random.Ra
     if owner == active and P.is_shot(action):
         return _shot(state, nxt, know, story)
 
-    shooter = _opponents_play(state, nxt)
+    shooter = _opponents_play(state, know.obs, nxt)
     if shooter is not None:
         return _their_shot(state, nxt, know, shooter, story)
     for i in range(22):
