@@ -63,6 +63,25 @@ def test_uncertainty_tracks_noise_level_in_data_units(fitted):
     assert mean.shape == std.shape == (5, 5, 5)
 
 
+def test_uncertainty_stays_at_the_noise_level_however_long_the_fit():
+    """Many outputs (football has 312): the likelihood must outweigh the bounds' penalty on every output, or the
+    penalty lifts the lower bound past the noise and every std grows with each epoch (R_T was 129 at the
+    paper's scale)."""
+    rng = np.random.default_rng(0)
+    dim, n = 300, 256
+    obs = rng.random((n, dim)).astype(np.float32)
+    act = rng.integers(0, 2, n)
+    nxt = obs + rng.normal(0, 0.01, obs.shape).astype(np.float32)
+    rew = rng.normal(0, 0.01, n).astype(np.float32)
+    cfg = IntrospectSettings(n_ens=2, ens_hidden=16, ens_epochs=1200, batch_size=n, ens_lr=1e-2)
+    ens = fit_ensemble(obs, act, nxt, rew, 2, cfg, seed=0)
+    r_t, r_r = uncertainties(ens, obs, act)
+    noise_t = 0.01 * np.sqrt(dim)   # the L2 norm of the next state's noise
+    assert 0.7 * noise_t < np.median(r_t) < 1.3 * noise_t
+    assert 0.007 < np.median(r_r) < 0.013
+    assert (ens.min_logstd < ens.max_logstd).all()
+
+
 def test_ensemble_members_differ_and_seed_reproduces():
     a = GaussianEnsemble(3, 2, members=4, hidden=8, seed=1)
     b = GaussianEnsemble(3, 2, members=4, hidden=8, seed=1)

@@ -56,9 +56,10 @@ class GaussianEnsemble(nn.Module):
                                      EnsembleLinear(members, hidden, hidden, gen),
                                      EnsembleLinear(members, hidden, hidden, gen),
                                      EnsembleLinear(members, hidden, 2 * fout, gen)])
-        # learned soft bounds on log std (MBPO/MOPO): keep predicted variance finite off the data
-        self.max_logstd = nn.Parameter(torch.full((fout,), 0.5))
-        self.min_logstd = nn.Parameter(torch.full((fout,), -10.0))
+        # learned soft bounds on log std: MBPO/MOPO's log-variance bounds (0.5, -10) halved, so predicted variance
+        # stays finite off the data and a precision above e^10 never magnifies one rare row's error
+        self.max_logstd = nn.Parameter(torch.full((fout,), 0.25))
+        self.min_logstd = nn.Parameter(torch.full((fout,), -5.0))
         self.register_buffer("in_mean", torch.zeros(fin))
         self.register_buffer("in_std", torch.ones(fin))
         self.register_buffer("out_mean", torch.zeros(fout))
@@ -155,9 +156,14 @@ def _safe_std(t: torch.Tensor) -> torch.Tensor:
 
 
 def gaussian_nll(ens: GaussianEnsemble, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
-    """Mean Gaussian NLL over members, rows and outputs (constant dropped), plus the log-std bound penalty."""
+    """Each row's NLL under its member's diagonal Gaussian (summed over outputs, constant dropped), averaged over
+    members and rows, plus the log-std bound penalty.
+
+    The sum over outputs matters: with a per-output mean the likelihood's pull on one output's bound is 1/outputs,
+    which for football's 312 outputs is weaker than the penalty's 0.01, so the penalty raised the lower bound
+    past the data's noise and every predicted std grew each epoch (R_T 129 at the paper's scale)."""
     mean, logstd = ens(x)
-    nll = 0.5 * ((mean - y) ** 2 * torch.exp(-2 * logstd)) + logstd
+    nll = (0.5 * ((mean - y) ** 2 * torch.exp(-2 * logstd)) + logstd).sum(-1)
     bounds = LOGSTD_BOUND_WEIGHT * (ens.max_logstd.sum() - ens.min_logstd.sum())
     return nll.mean() + bounds
 
