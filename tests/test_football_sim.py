@@ -277,21 +277,6 @@ def test_a_dribble_switches_the_dribble_on_then_carries_the_ball_towards_goal():
     assert act(on, dribble) == P.move_towards(on, P.OPPONENT_GOAL)
 
 
-@pytest.mark.parametrize("sentence", ["Release the sprint before a pass.", "Before you pass, stop sprinting."])
-def test_what_is_done_before_a_pass_is_done_only_when_a_pass_is_about_to_be_played(sentence):
-    """ "A before B" prepares B: the sprint is released when the knowledge would pass, and only then (it was
-    read as "release the sprint whenever you have the ball", which undid every sprint with the ball)."""
-    [before] = codes(sentence, "policy")
-    assert "about_to(obs, PASSES)" in before and "PRIORITY = 0" in before
-    sprinting = S.canonical({**carrier([8, 6]), "sticky_actions": ["Sprint"]})
-    passing = compose("policy", codes("With the ball, pass to a teammate.", "policy") + [before], params=("obs",))
-    running = compose("policy", codes("With the ball, run at goal.", "policy") + [before], params=("obs",))
-    assert act(sprinting, passing) == P.ACTIONS["action_release_sprint"]
-    assert act(sprinting, running) == P.move_towards(sprinting, P.OPPONENT_GOAL)
-    walking = carrier([8, 6])     # not sprinting: nothing to release, the pass is played
-    assert act(walking, passing) == P.ACTIONS["action_short_pass"]
-
-
 def test_after_a_goal_the_knowledge_says_who_kicks_off():
     rule = ["def shots(obs, action, nxt):\n    if is_shot(action):\n        return goal_chance(1.0)"]
     state = carrier([20, 6])

@@ -350,14 +350,7 @@ def falls_with(value: float, scale: float) -> float:
     return scale / (scale + max(float(value), 0.0))
 
 
-def about_to(obs: Any, actions: Any) -> bool:
-    """Whether the action the rest of the knowledge chooses here is `actions` (one action, or a list such as
-    PASSES): "release the sprint before a pass". Only the policy role knows that choice and binds its own; where
-    no choice is being made (dynamics, reward), nothing is intended."""
-    return False
-
-
-_FUNCTIONS = (about_to, zone_of, role_of, my_zone, my_role, facing, ball_zone, ball_owner, i_have_ball, we_have_ball,
+_FUNCTIONS = (zone_of, role_of, my_zone, my_role, facing, ball_zone, ball_owner, i_have_ball, we_have_ball,
               teammate_has_ball, they_have_ball, ball_is_loose, sprinting, dribbling, is_move, is_pass, is_shot,
               in_own_half, in_opponent_half, in_own_box, in_opponent_box, near_own_box, near_opponent_box, on_wing,
               in_front_of_goal, distance, distance_to_goal, distance_to_own_goal, angle_to_goal, direction_to,

@@ -279,8 +279,7 @@ class Phrase:
 
 
 def _atoms(tests: list[str]) -> list[str]:
-    """The conjuncts of `tests`, each once, in one order (so two wordings of one condition write one guard); what
-    the player is about to do comes last, as the policy learns it only by choosing a second time."""
+    """The conjuncts of `tests`, each once, in one order (so two wordings of one condition write one guard)."""
     out: set[str] = set()
     for test in tests:
         if not test or test == "True":
@@ -288,7 +287,7 @@ def _atoms(tests: list[str]) -> list[str]:
         node = ast.parse(test, mode="eval").body
         parts = node.values if isinstance(node, ast.BoolOp) and isinstance(node.op, ast.And) else [node]
         out.update(ast.unparse(p) for p in parts)
-    return sorted(out, key=lambda t: (t.startswith("about_to("), t))
+    return sorted(out)
 
 
 def _guard(tests: list[str]) -> str:
@@ -433,8 +432,8 @@ class FootballGrammar:
                         continue
                 conditions.append(body)
             elif head.concept == "BEFORE" and not main and len(segments) > 1:
-                # "Before you pass, ...": when about to pass
-                conditions.append([Token(t.text, f"ABOUT_TO:{t.concept}") for t in seg if t.concept in ACTION])
+                # "Before you pass, ...": when about to pass, that is when the pass is possible
+                conditions.append([Token(t.text, f"NEEDS:{t.concept}") for t in seg if t.concept in ACTION])
             elif not main and len(segments) > 1 and not any(t.concept in ACTION for t in seg) and \
                     head.text.split()[0] in _PREPOSITIONS:
                 conditions.append(seg[1:] if head.text in _PREPOSITIONS else seg)
@@ -505,8 +504,10 @@ class FootballGrammar:
                 modes.append(c.split(":")[1])
             elif c == "SET_PIECE":
                 out.append(f"game_mode({state}) != 'Normal'")
-            elif c.startswith("ABOUT_TO:"):
-                out += self._about_to(c.split(":")[1], state)
+            elif c.startswith("NEEDS:"):
+                need = self._needs(c.split(":")[1], False)
+                if need:
+                    out.append(need)
         if modes:
             side = f"not we_have_ball({state})" if defending else f"not they_have_ball({state})"
             test = f"game_mode({state}) == '{modes[0]}'" if len(modes) == 1 else \
@@ -584,11 +585,9 @@ class FootballGrammar:
         return bool(main) and any(t.concept in ACTION for t in main[:3]) and any(t.text in ("is", "are") for t in main)
 
     @staticmethod
-    def _statement(kind: str, clause: Clause, guard: str, body: list[str], name: str,
-                   rank: int | None = None) -> Statement:
+    def _statement(kind: str, clause: Clause, guard: str, body: list[str], name: str) -> Statement:
         lines = [f"if {guard}:", *("    " + b for b in body)] if guard != "True" else body
-        return Statement(kind, lines, clause.rank if rank is None else rank, clause.sentence, title=clause.text,
-                         name=name)
+        return Statement(kind, lines, clause.rank, clause.sentence, title=clause.text, name=name)
 
     @staticmethod
     def _topic(clause: Clause) -> list[Token]:
@@ -645,26 +644,19 @@ class FootballGrammar:
         leading = bool(main) and main[0].concept in ("NEG", "CANNOT") or clause.has("NEG_AFTER")
         tests = [guard] if guard != "True" else []
         for p in later:
-            tests += [t for t in self._about_to(p.action, set_piece=set_piece) if t not in tests]
-        # what is done before an action comes first when that action is about to be played
-        rank = 0 if clause.rank is None and any("about_to(" in t for t in tests) else clause.rank
+            need = self._needs(p.action, set_piece)
+            if need and need not in tests:
+                tests.append(need)
         out: list[Statement] = []
         for p in found:
             extra = self.predicates(_where(p.words)) if p.words else []
             out.append(self._rule(clause, p, tests + [e for e in extra if not any(e in t for t in tests)], set_piece,
-                                  p.negated or leading, rank))
+                                  p.negated or leading))
         for p in _action_phrases(aside):
-            out.append(self._rule(clause, p, tests, set_piece, True, rank))
+            out.append(self._rule(clause, p, tests, set_piece, True))
         return out
 
-    def _about_to(self, action: str, state: str = "obs", set_piece: bool = False) -> list[str]:
-        """ "Before a pass": the action is about to be played (any pass for "a pass"), and what it needs."""
-        need = self._needs(action, set_piece)
-        intended = "PASSES" if action == "PASS" else ACTION[action]
-        return ([need] if need else []) + [f"about_to({state}, {intended})"]
-
-    def _rule(self, clause: Clause, p: Phrase, tests: list[str], set_piece: bool, avoid: bool,
-              rank: int | None) -> Statement:
+    def _rule(self, clause: Clause, p: Phrase, tests: list[str], set_piece: bool, avoid: bool) -> Statement:
         need = self._needs(p.action, set_piece)
         tests = _atoms(tests)
         if need and need not in tests:
@@ -672,7 +664,7 @@ class FootballGrammar:
         code = ACTION[p.action]
         body = [f"avoid({code})"] if avoid else [f"return {code}"]
         return self._statement("policy", clause, _guard(tests), body,
-                               f"{'never_' if avoid else ''}{p.action.lower()}", rank)
+                               f"{'never_' if avoid else ''}{p.action.lower()}")
 
     @staticmethod
     def _contrast(main: list[Token]) -> tuple[list[Token], list[Token]]:

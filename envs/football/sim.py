@@ -115,11 +115,11 @@ class KickoffBy:
     team: str
 
 
-def interpreter(rng: random.Random, effects: Effects, about_to: Any = P.about_to) -> Interpreter:
+def interpreter(rng: random.Random, effects: Effects) -> Interpreter:
     table = bind_composers(P.table())
     table.update(choice=rng_choice(rng), avoid=effects.avoid, pass_to=PassTo, intercepted=Intercepted,
                  goal_chance=GoalChance, loses_ball=LosesBall, wins_ball=WinsBall, restart=Restart,
-                 kickoff_by=KickoffBy, about_to=about_to)
+                 kickoff_by=KickoffBy)
     return Interpreter(table)
 
 
@@ -130,36 +130,16 @@ def _is_action(value: Any) -> bool:
 def policy_action(codes: list[str], state: dict[str, Any], rng: random.Random, main: str = "policy") -> tuple[int, str]:
     """The action the knowledge gives (the first proposal no rule avoids), else a uniform action among those
     it does not avoid; and a sentence saying which."""
-    asked: list[Any] = []
-
-    def unknown(obs: Any, actions: Any) -> bool:
-        asked.append(actions)
-        return False
-
-    action, effects = _choose(codes, state, rng, main, unknown)
-    if action is not None and asked:
-        # "A before B": with B the choice, the rules that prepare for B are asked again, knowing it
-        def intends(obs: Any, actions: Any) -> bool:
-            return action in actions if isinstance(actions, list | tuple) else action == actions
-
-        prepared, effects = _choose(codes, state, rng, main, intends)
-        if prepared is not None and prepared != action:
-            return prepared, f"The knowledge plays action_{ACTION_NAMES[prepared]} before action_" \
-                             f"{ACTION_NAMES[action]}."
+    effects = Effects()
+    interp = interpreter(rng, effects)
+    obs = frozen(state)
+    rules = expand(runnable(codes, interp, main), (obs,), main)
+    action = choose(rules, (obs,), effects, allowed=_is_action)
     if action is not None:
         return action, f"The knowledge plays action_{ACTION_NAMES[action]}."
     free = [a for a in range(N_ACTIONS) if a not in effects.avoided] or list(range(N_ACTIONS))
     said = f", avoiding {sorted(set(effects.avoided))}" if effects.avoided else ""
     return rng.choice(free), f"No rule of the knowledge proposes an action here; any action{said}."
-
-
-def _choose(codes: list[str], state: dict[str, Any], rng: random.Random, main: str,
-            about_to: Any) -> tuple[int | None, Effects]:
-    effects = Effects()
-    interp = interpreter(rng, effects, about_to)
-    obs = frozen(state)
-    rules = expand(runnable(codes, interp, main), (obs,), main)
-    return choose(rules, (obs,), effects, allowed=_is_action), effects
 
 
 class Imagination:
@@ -451,7 +431,6 @@ GLOSSARY: tuple[tuple[str, str], ...] = (
     (r"score_difference\(obs\) > 0", "the Left team leads"), (r"score_difference\(obs\) < 0", "the Left team trails"),
     (r"minute\(obs\) >= 75", "late in the match"), (r"not sprinting\(obs\)", "not sprinting"),
     (r"sprinting\(obs\)", "sprinting"), (r"dribbling\(obs\)", "dribbling"),
-    (r"about_to\(obs, PASSES\)", "about to pass"), (r"about_to\(obs, action_(\w+)\)", r"about to \1"),
     (r"move_towards\(obs, OPPONENT_GOAL\)", "run towards the opponent's goal"),
     (r"move_towards\(obs, OWN_GOAL\)", "run back towards his own goal"),
     (r"move_towards\(obs, ball_zone\(obs\)\)", "run to the ball"),
