@@ -358,7 +358,7 @@ def _contest(state: dict[str, Any], nxt: dict[str, Any], know: Imagination) -> s
     ours = owner < 11
     rivals = [i for i in (range(11, 22) if ours else range(11)) if nxt[f"player_{i}"]["zone"] == zone]
     active = state["active_player"]
-    sliding = not ours and know.action == 16 and P.on_ball_path(frozen(state))
+    sliding = not ours and know.action == 16 and P.on_ball_path(know.obs)
     if sliding and active not in rivals:
         rivals.append(active)
     if not rivals:

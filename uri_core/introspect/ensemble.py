@@ -56,8 +56,8 @@ class GaussianEnsemble(nn.Module):
                                      EnsembleLinear(members, hidden, hidden, gen),
                                      EnsembleLinear(members, hidden, hidden, gen),
                                      EnsembleLinear(members, hidden, 2 * fout, gen)])
-        # learned soft bounds on log std: MBPO/MOPO's log-variance bounds (0.5, -10) halved, so predicted variance
-        # stays finite off the data and a precision above e^10 never magnifies one rare row's error
+        # learned soft bounds on log std, starting at MBPO/MOPO's log-variance bounds (0.5, -10) halved: predicted
+        # variance stays finite off the data, and the precision starts capped near e^10 instead of e^20
         self.max_logstd = nn.Parameter(torch.full((fout,), 0.25))
         self.min_logstd = nn.Parameter(torch.full((fout,), -5.0))
         self.register_buffer("in_mean", torch.zeros(fin))
