@@ -191,6 +191,18 @@ def test_a_set_piece_named_in_a_paragraph_is_the_condition_of_what_follows():
     assert "in_opponent_box" not in code                       # "into the box" is where the cross goes
 
 
+def test_whose_ball_a_paragraph_names_is_the_condition_of_instructions_whose_verbs_need_none():
+    [code] = codes("Sprinting with the ball is fast but the touch is heavy. Stop sprinting when a defender is close.",
+                   "policy")
+    assert "i_have_ball(obs)" in code and "return action_release_sprint" in code
+    [code] = codes("When the opponents have the ball, the team is stretched. Stop sprinting.", "policy")
+    assert "they_have_ball(obs)" in code and "i_have_ball" not in code
+    [code] = codes("Stop sprinting when a defender is close.", "policy")             # no ball named: none tested
+    assert "have_ball" not in code
+    [code] = codes("Sprinting with the ball is fast. Press the opponents.", "policy")   # pressing needs
+    assert "i_have_ball" not in code and "not we_have_ball(obs)" in code                    # the ball not ours
+
+
 # ---------------------------------------------------------------- dynamics and reward from knowledge only
 
 def facing_east(state: dict) -> dict:

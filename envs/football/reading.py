@@ -25,7 +25,8 @@ clause as one of three things, and writes pseudocode over envs/football/primitiv
 Conditions are the clause's `if` / `when` parts, a leading "In his own half, ...", and place, pressure and
 possession words standing beside a verb ("dribble in the opponent's half"); "into", "to" and "towards" name a
 destination, not a condition. A set piece named earlier in a paragraph is the condition of the instructions
-that follow it there. A clause whose condition holds no word the grammar knows is not read.
+that follow it there; whose ball it named ("Sprinting with the ball is ...") is the condition of those whose
+verbs need no ball of their own ("stop sprinting when a defender is close"). A clause whose condition holds no word the grammar knows is not read.
 """
 
 from __future__ import annotations
@@ -293,6 +294,9 @@ def _atoms(tests: list[str]) -> list[str]:
 def _guard(tests: list[str]) -> str:
     return " and ".join(f"({t})" if isinstance(ast.parse(t, mode="eval").body, ast.BoolOp) else t
                         for t in _atoms(tests)) or "True"
+
+
+_POSSESSION = ("BALL_HELD", "NO_BALL", "LOOSE", "BALL_LOST", "BALL_WON", "COUNTER")
 
 
 def _situation(tok: Token) -> bool:
@@ -600,6 +604,17 @@ class FootballGrammar:
         return []
 
     @staticmethod
+    def _possession(clause: Clause) -> list[Token]:
+        """Whose ball an earlier sentence of the paragraph named ("Sprinting with the ball is fast ..."), with
+        the team it named before it: the possession of instructions whose verbs need none."""
+        for earlier in reversed(clause.earlier):
+            for i, tok in enumerate(earlier.words):
+                if tok.concept in _POSSESSION:
+                    team = [t for t in earlier.words[:i] if t.concept in ("OPP", "TEAMMATE", "TEAM")][-1:]
+                    return [*team, tok]
+        return []
+
+    @staticmethod
     def _antecedent(clause: Clause) -> list[Token]:
         """The role that "he" stands for: the subject of an earlier sentence of the paragraph."""
         for earlier in reversed(clause.earlier):
@@ -633,6 +648,11 @@ class FootballGrammar:
             topic = self._topic(clause)
             if topic:
                 parts.append(topic)
+        named_ball = any(t.concept in _POSSESSION for part in parts for t in part)
+        if not named_ball and not any("_ball(" in self._needs(p.action, False) for p in found):
+            held = self._possession(clause)
+            if held:
+                parts.append(held)
         guard = self.condition([p for p in parts if p], subject=parts[0] if parts else None)
         if guard is None:
             if clause.rank is None:
