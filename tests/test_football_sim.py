@@ -33,6 +33,7 @@ R = FootballResponder()
 STRICT = SimSettings(policy_random_rate=0.0, illegal_action_rate=0.0, dynamics_error_rate=0.0, reward_error_rate=0.0)
 BOOK = (ROOT / "envs/football/book/football.md").read_text()
 PARAPHRASE = (ROOT / "envs/football/ablation/paraphrase.md").read_text()
+CONTRARIAN = (ROOT / "envs/football/ablation/contrarian.md").read_text()
 
 
 def blank(**over) -> dict:
@@ -177,6 +178,21 @@ def test_the_paraphrase_reads_like_the_book():
     assert report["read"] >= 0.8 * report["sentences"]
 
 
+def test_a_book_that_teaches_bad_play_gives_bad_play_and_calls_it_good():
+    good, bad = ({k: compose(k, codes(text, k), params=PARAMS[k]) for k in PARAMS} for text in (BOOK, CONTRARIAN))
+    striker = carrier([19, 6], active=9)                               # a forward with the ball in their box
+    assert {act(striker, good["policy"], seed) for seed in range(3)} == {P.ACTIONS["action_shot"]}
+    assert P.ACTIONS["action_shot"] not in {act(striker, bad["policy"], seed) for seed in range(3)}
+    forward = carrier([14, 6], active=9)
+    back = {act(forward, bad["policy"], seed) for seed in range(3)}
+    assert back == {P.move_towards(forward, P.OWN_GOAL)} and back != {act(forward, good["policy"])}
+    after = S.canonical({**forward, "score": [1, 0]})
+    told = {name: ask("reward", "reward", knowledge=k["reward"], observation="", state_json=forward,
+                      action=str(P.ACTIONS["action_shot"]), next_state_json=after)["reward"]
+            for name, k in (("good", good), ("bad", bad))}
+    assert told["good"] > 0 > told["bad"]                               # a goal for us: best, then worst
+
+
 def test_unreadable_prose_gives_nothing_and_is_counted():
     reading = reader.read("The first clubs were founded in England. Shoot in the box with the ball. "
                           "The stadium was loud.", GRAMMAR)
@@ -201,6 +217,15 @@ def test_whose_ball_a_paragraph_names_is_the_condition_of_instructions_whose_ver
     assert "have_ball" not in code
     [code] = codes("Sprinting with the ball is fast. Press the opponents.", "policy")   # pressing needs
     assert "i_have_ball" not in code and "not we_have_ball(obs)" in code                    # the ball not ours
+
+
+def test_carrying_the_ball_goes_where_the_sentence_says():
+    [back] = codes("When you have the ball, carry it back towards your own goal.", "policy")
+    [on] = codes("When you have the ball, carry it towards the opponent's goal.", "policy")
+    assert "return move_towards(obs, OWN_GOAL)" in back and "i_have_ball(obs)" in back
+    assert "return move_towards(obs, OPPONENT_GOAL)" in on
+    [worth] = codes("Carrying the ball towards your own goal is encouraging behaviour.", "reward")
+    assert "gained_ground" not in worth and "OWN_GOAL" in worth
 
 
 # ---------------------------------------------------------------- dynamics and reward from knowledge only

@@ -209,7 +209,7 @@ LEXICON: tuple[tuple[str, str], ...] = (
     (r"cut(?:s|ting)? inside|cut(?:s|ting)? in|com(?:e|es|ing) inside|mov(?:e|es|ing) inside|drift(?:s|ing)? inside"
      r"|moving diagonally towards the centre", "CUT_INSIDE"),
     (r"run(?:s|ning)? at (?:goal|the defence|the defense|the defenders)|run(?:s|ning)? towards goal|driv(?:e|es|ing) at goal"
-     r"|carr(?:y|ies|ying) the ball(?: forward)?|run(?:s|ning)? with the ball|head(?:s|ing)? for goal|attack(?:s|ing)? the goal"
+     r"|carr(?:y|ies|ying) (?:the ball|it)(?: forward)?|run(?:s|ning)? with (?:the ball|it)|head(?:s|ing)? for goal|attack(?:s|ing)? the goal"
      r"|go(?:es)? forward|play(?:s)? forward", "RUN_GOAL"),
     (r"counter-press(?:es|ing)?|press(?:es|ing)?(?: high)?|clos(?:e|es|ing) down|chas(?:e|es|ing)|go(?:es)? to the ball"
      r"|go(?:es)? for the ball|hunt(?:s|ing)? (?:the ball|him)|attack(?:s)? the ball", "PRESS"),
@@ -225,6 +225,7 @@ LEXICON: tuple[tuple[str, str], ...] = (
     (r"high", "MOD:high"),
     (r"long", "MOD:long"),
     (r"short", "MOD:short"),
+    (r"(?:your|his|our|their|its) own (?:goal|end)|our goal|backwards?", "OWN_END"),
     (r"into|towards|toward|onto|over|away from|to", "TO"),
 )
 
@@ -240,13 +241,17 @@ ACTION = {
     "SUPPORT": "move_towards(obs, [ball_zone(obs)[0] + 2, my_zone(obs)[1]])",
     "ADVANCE": "move_towards(obs, [my_zone(obs)[0] + 1, my_zone(obs)[1]])",
     "RETREAT": "move_towards(obs, OWN_GOAL)",
+    "CARRY_BACK": "move_towards(obs, OWN_GOAL)",
     "GOAL_SIDE": "move_towards(obs, [ball_zone(obs)[0] - 1, ball_zone(obs)[1]])",
     "MARK": "move_towards(obs, zone_of(obs, nearest_opponent(obs)))",
 }
-_ON_BALL = {"SHOOT", "PASS", "SHORT_PASS", "LONG_PASS", "HIGH_PASS", "CLEAR", "DRIBBLE", "RUN_GOAL", "CUT_INSIDE"}
+_ON_BALL = {"SHOOT", "PASS", "SHORT_PASS", "LONG_PASS", "HIGH_PASS", "CLEAR", "DRIBBLE", "RUN_GOAL", "CUT_INSIDE",
+            "CARRY_BACK"}
 _OFF_BALL = {"PRESS", "SLIDE", "MARK", "GOAL_SIDE", "RETREAT"}
+# a word after an action that changes it: "play it long" is a long pass, "carry the ball back" goes to our end
 _MODIFIED = {"CLEAR": {"MOD:high": "HIGH_PASS"}, "PASS": {"MOD:high": "HIGH_PASS", "MOD:long": "LONG_PASS",
-                                                           "MOD:short": "SHORT_PASS"}}
+                                                           "MOD:short": "SHORT_PASS"},
+             "RUN_GOAL": {"OWN_END": "CARRY_BACK"}, "DRIBBLE": {"OWN_END": "CARRY_BACK"}}
 _ROLES = {"ROLE:Goalkeeper": "my_role(obs) == 'Goalkeeper'", "ROLE:Defender": "my_role(obs) == 'Defender'",
           "ROLE:Midfielder": "my_role(obs) == 'Midfielder'", "ROLE:Forward": "my_role(obs) == 'Forward'",
           "ROLE:Wide": "my_role(obs) in ('Midfielder', 'Forward')"}
