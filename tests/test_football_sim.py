@@ -217,6 +217,13 @@ def test_whose_ball_a_paragraph_names_is_the_condition_of_instructions_whose_ver
     assert "have_ball" not in code
     [code] = codes("Sprinting with the ball is fast. Press the opponents.", "policy")   # pressing needs
     assert "i_have_ball" not in code and "not we_have_ball(obs)" in code                    # the ball not ours
+    [code] = codes("The opponents sit deep when you have the ball. Stand still.", "policy")   # the nearest holder
+    assert "i_have_ball(obs)" in code and "they_have_ball" not in code
+    [code] = codes("Losing the ball is costly. Slow down when a defender closes in.", "policy")  # an event, not
+    assert "have_ball" not in code                                                                # whose ball
+    [one, other] = codes("When you have the ball, sprint into space. Otherwise, stand still.", "policy")[0].split(
+        "\n\n")
+    assert "i_have_ball(obs)" in one and "have_ball" not in other                # "otherwise" turns away from it
 
 
 def test_carrying_the_ball_goes_where_the_sentence_says():
@@ -224,6 +231,9 @@ def test_carrying_the_ball_goes_where_the_sentence_says():
     [on] = codes("When you have the ball, carry it towards the opponent's goal.", "policy")
     assert "return move_towards(obs, OWN_GOAL)" in back and "i_have_ball(obs)" in back
     assert "return move_towards(obs, OPPONENT_GOAL)" in on
+    for text in ("Carry the ball away from your own goal.", "Carry the ball forward and never turn back towards "
+                 "your own goal.", "Dribble out of your own end."):
+        assert "OWN_GOAL" not in codes(text, "policy")[0], text
     [worth] = codes("Carrying the ball towards your own goal is encouraging behaviour.", "reward")
     assert "gained_ground" not in worth and "OWN_GOAL" in worth
 

@@ -201,7 +201,7 @@ LEXICON: tuple[tuple[str, str], ...] = (
      r"|lob(?:s|bing)?", "HIGH_PASS"),
     (r"clear(?:s|ed|ing)?(?: the ball| it| his lines)?|clearances?|boot(?:s)? it|hoof(?:s)? it", "CLEAR"),
     (r"pass(?:es|ed|ing)?|lay(?:s)? (?:it |the ball )?off|distribut(?:e|es|ing) (?:it|the ball)|play(?:s)? (?:it|the ball)"
-     r" (?:to|back|sideways)|give(?:s)? (?:it|the ball) to|find(?:s)? (?:a|the) (?:teammate|free man)", "PASS"),
+     r" (?:to|back|backwards|sideways)|give(?:s)? (?:it|the ball) to|find(?:s)? (?:a|the) (?:teammate|free man)", "PASS"),
     (r"dribbl(?:e|es|ing)|the dribble|take (?:him|them|the man|his man) on|beat(?:s|ing)? (?:the|a|his) (?:man|defender|opponent)"
      r"|keep(?:s|ing)? the ball close", "DRIBBLE"),
     (r"release(?:s)? the sprint|stop(?:s)? sprinting|stop running fast|slow(?:s)? down", "RELEASE_SPRINT"),
@@ -209,7 +209,7 @@ LEXICON: tuple[tuple[str, str], ...] = (
     (r"cut(?:s|ting)? inside|cut(?:s|ting)? in|com(?:e|es|ing) inside|mov(?:e|es|ing) inside|drift(?:s|ing)? inside"
      r"|moving diagonally towards the centre", "CUT_INSIDE"),
     (r"run(?:s|ning)? at (?:goal|the defence|the defense|the defenders)|run(?:s|ning)? towards goal|driv(?:e|es|ing) at goal"
-     r"|carr(?:y|ies|ying) (?:the ball|it)(?: forward)?|run(?:s|ning)? with (?:the ball|it)|head(?:s|ing)? for goal|attack(?:s|ing)? the goal"
+     r"|carr(?:y|ies|ying) (?:the ball|it)(?: forward)?|run(?:s|ning)? with the ball|head(?:s|ing)? for goal|attack(?:s|ing)? the goal"
      r"|go(?:es)? forward|play(?:s)? forward", "RUN_GOAL"),
     (r"counter-press(?:es|ing)?|press(?:es|ing)?(?: high)?|clos(?:e|es|ing) down|chas(?:e|es|ing)|go(?:es)? to the ball"
      r"|go(?:es)? for the ball|hunt(?:s|ing)? (?:the ball|him)|attack(?:s)? the ball", "PRESS"),
@@ -248,10 +248,8 @@ ACTION = {
 _ON_BALL = {"SHOOT", "PASS", "SHORT_PASS", "LONG_PASS", "HIGH_PASS", "CLEAR", "DRIBBLE", "RUN_GOAL", "CUT_INSIDE",
             "CARRY_BACK"}
 _OFF_BALL = {"PRESS", "SLIDE", "MARK", "GOAL_SIDE", "RETREAT"}
-# a word after an action that changes it: "play it long" is a long pass, "carry the ball back" goes to our end
 _MODIFIED = {"CLEAR": {"MOD:high": "HIGH_PASS"}, "PASS": {"MOD:high": "HIGH_PASS", "MOD:long": "LONG_PASS",
-                                                           "MOD:short": "SHORT_PASS"},
-             "RUN_GOAL": {"OWN_END": "CARRY_BACK"}, "DRIBBLE": {"OWN_END": "CARRY_BACK"}}
+                                                           "MOD:short": "SHORT_PASS"}}
 _ROLES = {"ROLE:Goalkeeper": "my_role(obs) == 'Goalkeeper'", "ROLE:Defender": "my_role(obs) == 'Defender'",
           "ROLE:Midfielder": "my_role(obs) == 'Midfielder'", "ROLE:Forward": "my_role(obs) == 'Forward'",
           "ROLE:Wide": "my_role(obs) in ('Midfielder', 'Forward')"}
@@ -301,7 +299,8 @@ def _guard(tests: list[str]) -> str:
                         for t in _atoms(tests)) or "True"
 
 
-_POSSESSION = ("BALL_HELD", "NO_BALL", "LOOSE", "BALL_LOST", "BALL_WON", "COUNTER")
+_POSSESSION = ("BALL_HELD", "NO_BALL", "LOOSE")                 # whose ball it is, not what happened to it
+_HOLDERS = ("OPP", "TEAMMATE", "TEAM", "SELF", "PLAYERS")
 
 
 def _situation(tok: Token) -> bool:
@@ -358,6 +357,8 @@ def _action_phrases(tokens: list[Token]) -> list[Phrase]:
     for tok in tokens:
         if tok.concept in ("NEG", "CANNOT"):
             pending = True
+            if out:
+                out[-1].words.append(tok)
         elif tok.concept in ACTION:
             out.append(Phrase(tok.concept, pending))
             pending = False
@@ -368,12 +369,31 @@ def _action_phrases(tokens: list[Token]) -> list[Phrase]:
             if any(t.concept == mod for t in p.words):
                 p.action = becomes
                 break
+        if p.action in ("RUN_GOAL", "DRIBBLE") and _goes_back(p.words):
+            p.action = "CARRY_BACK"
     moving = [i for i, p in enumerate(out) if p.action not in _STILL]
     for i, p in enumerate(out):
         if p.action == "SPRINT" and moving and moving[0] < i:
             out.insert(moving[0], out.pop(i))
             break
     return out
+
+
+_FILLER = {"the", "ball", "it", "straight", "right", "all", "way"}
+
+
+def _goes_back(words: list[Token]) -> bool:
+    """Whether the words after a carry send it to our own end: "back" or "backwards" right after it, or "to" /
+    "towards" our own goal or end; a negation ends the search, and "away from" or "out of" our goal do not."""
+    for i, tok in enumerate(words):
+        if tok.concept in ("NEG", "CANNOT"):
+            return False
+        before = words[i - 1] if i else None
+        if tok.text == "back" and all(t.text in _FILLER for t in words[:i]):
+            return True
+        if tok.concept == "OWN_END":
+            return before is None or before.text in _FILLER | {"back", "to", "towards", "toward", "into"}
+    return False
 
 
 _STILL = {"SPRINT", "RELEASE_SPRINT", "STAND", "SHOOT", "PASS", "SHORT_PASS", "LONG_PASS", "HIGH_PASS", "CLEAR",
@@ -611,13 +631,34 @@ class FootballGrammar:
     @staticmethod
     def _possession(clause: Clause) -> list[Token]:
         """Whose ball an earlier sentence of the paragraph named ("Sprinting with the ball is fast ..."), with
-        the team it named before it: the possession of instructions whose verbs need none."""
+        the holder it named nearest before it; none from a statement of worth ("Losing the ball is costly")."""
         for earlier in reversed(clause.earlier):
+            if any(t.concept.startswith("VALUE:") for t in earlier.words):
+                continue
             for i, tok in enumerate(earlier.words):
                 if tok.concept in _POSSESSION:
-                    team = [t for t in earlier.words[:i] if t.concept in ("OPP", "TEAMMATE", "TEAM")][-1:]
-                    return [*team, tok]
+                    holder = [t for t in earlier.words[:i] if t.concept in _HOLDERS][-1:]
+                    return [*holder, tok]
         return []
+
+    def _takes_possession(self, clause: Clause, parts: list[list[Token]], subject: list[Token],
+                          phrases: list[Phrase]) -> bool:
+        """Whether an instruction takes its paragraph's possession: it names none of its own, nor a set piece
+        or another holder, its verbs need none, each condition it has names a situation, and it does not turn
+        away from what came before ("Otherwise, ...", "If not, ...")."""
+        named = [t for part in parts for t in part]
+        if any(t.concept in _POSSESSION or t.concept.startswith("MODE:") or t.concept == "SET_PIECE" for t in named):
+            return False
+        if any(t.concept in ("OPP", "TEAMMATE", "TEAM") for t in subject):
+            return False
+        if any("_ball(" in self._needs(p.action, False) for p in phrases):
+            return False
+        if not all(any(_situation(t) for t in part) for part in parts if part):
+            return False
+        text = " ".join(t.text for t in clause.words)
+        if re.search(r"\b(?:otherwise|else|if not|failing (?:that|this))\b", text):
+            return False
+        return bool(self._possession(clause))
 
     @staticmethod
     def _antecedent(clause: Clause) -> list[Token]:
@@ -653,11 +694,8 @@ class FootballGrammar:
             topic = self._topic(clause)
             if topic:
                 parts.append(topic)
-        named_ball = any(t.concept in _POSSESSION for part in parts for t in part)
-        if not named_ball and not any("_ball(" in self._needs(p.action, False) for p in found):
-            held = self._possession(clause)
-            if held:
-                parts.append(held)
+        if self._takes_possession(clause, parts, subject, [*found, *later]):
+            parts.append(self._possession(clause))
         guard = self.condition([p for p in parts if p], subject=parts[0] if parts else None)
         if guard is None:
             if clause.rank is None:
