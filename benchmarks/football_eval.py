@@ -14,8 +14,10 @@ the README's earlier table used --seed 1 (10,007 on). The README's table from th
 were tuned on. They were not retuned.
 
 `--out FILE` appends one JSON line per cell as it finishes (a long run keeps what it has); `--table FILE`
-prints the markdown table of such a file; `--reading` prints the simulated reader's report on the shipped
-book and on envs/football/ablation/paraphrase.md.
+prints the markdown table of such a file; with `--pool` it pools the rows of one configuration trained with
+several seeds, named `LABEL-s1`, `LABEL-s2` ... beside `LABEL` (before any `+override`): the goal difference
+over all their matches with its 95% interval, and each seed's mean. `--reading` prints the simulated reader's
+report on the shipped book and on the paraphrase and contrarian books of envs/football/ablation/.
 
 Usage: python benchmarks/football_eval.py [--games N] [--max-steps S] [--players random rule-based ...]
 """
@@ -24,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import re
 import tempfile
 import time
@@ -54,7 +57,8 @@ def reading() -> None:
     from uri_core.sim.report import reading_report
 
     for name, path in (("shipped book", ROOT / "envs/football/book/football.md"),
-                       ("paraphrase", ROOT / "envs/football/ablation/paraphrase.md")):
+                       ("paraphrase", ROOT / "envs/football/ablation/paraphrase.md"),
+                       ("contrarian", ROOT / "envs/football/ablation/contrarian.md")):
         paragraphs = [p for p in re.split(r"\n\s*\n", path.read_text()) if p.strip()]
         report = reading_report(GRAMMAR, paragraphs, examples=200)
         pieces = {kind: sum(len(reader.pieces(reader.read(p, GRAMMAR), kind, params=", ".join(PARAMS[kind])))
@@ -81,6 +85,47 @@ def table(path: Path) -> str:
     return "\n".join(out)
 
 
+Z95 = 1.959963984540054
+_SEED_TAG = re.compile(r"-s\d+(?=\+|$)")
+
+
+def pooled(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The goal difference over every match of `rows` (one configuration, several training seeds): its mean
+    and 95% interval from the rows' means and standard deviations (recovered from their intervals)."""
+    ns = [r["games"] for r in rows]
+    means = [r["goal_diff"] for r in rows]
+    sds = [(r["goal_diff_ci"][1] - r["goal_diff_ci"][0]) / 2 * math.sqrt(n) / Z95 for r, n in zip(rows, ns, strict=True)]
+    total = sum(ns)
+    mean = sum(n * m for n, m in zip(ns, means, strict=True)) / total
+    ss = sum((n - 1) * sd ** 2 + n * (m - mean) ** 2 for n, m, sd in zip(ns, means, sds, strict=True))
+    half = Z95 * math.sqrt(ss / (total - 1) / total) if total > 1 else 0.0
+    return {"goal_diff": mean, "goal_diff_ci": [mean - half, mean + half], "games": total, "seeds": means,
+            "wins": sum(r["wins"] for r in rows), "draws": sum(r["draws"] for r in rows),
+            "losses": sum(r["losses"] for r in rows)}
+
+
+def pooled_table(path: Path) -> str:
+    """A markdown table of the --out file's configurations, each pooled over its training seeds."""
+    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    groups = list(dict.fromkeys(_SEED_TAG.sub("", r["player"]) for r in rows))
+    levels = [lv for lv in LEVELS if any(r["level"] == lv for r in rows)]
+    out = ["| configuration | seeds | " + " | ".join(levels) + " |", "|---|---|" + "---|" * len(levels)]
+    for group in groups:
+        members = [r for r in rows if _SEED_TAG.sub("", r["player"]) == group]
+        cells = []
+        for level in levels:
+            at = [r for r in members if r["level"] == level]
+            if not at:
+                cells.append("")
+                continue
+            p = pooled(at)
+            cells.append(f"GD {p['goal_diff']:+.2f} [{p['goal_diff_ci'][0]:+.2f}, {p['goal_diff_ci'][1]:+.2f}], "
+                         f"W-D-L {p['wins']}-{p['draws']}-{p['losses']}, n={p['games']}; per seed "
+                         + " / ".join(f"{m:+.2f}" for m in p["seeds"]))
+        out.append(f"| {group} | {len({r['player'] for r in members})} | " + " | ".join(cells) + " |")
+    return "\n".join(out)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--games", type=int, default=20)
@@ -91,10 +136,11 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=7)
     parser.add_argument("--out", type=Path, default=None, help="append one JSON line per cell to this file")
     parser.add_argument("--table", type=Path, default=None, help="print the markdown table of an --out file")
+    parser.add_argument("--pool", action="store_true", help="with --table: pool each configuration's seeds")
     parser.add_argument("--reading", action="store_true", help="print the reader's report on the book and paraphrase")
     args = parser.parse_args()
     if args.table:
-        print(table(args.table))
+        print(pooled_table(args.table) if args.pool else table(args.table))
         return
     if args.reading:
         reading()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,6 +16,7 @@ from uri_core.evaluate import PolicyPlayer, evaluate, exact_match, load_player, 
 from uri_core.settings import Settings
 
 D = load_domain("tictactoe")
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_wilson_known_values():
@@ -113,3 +115,27 @@ def test_cli_book_writes_a_tutorial(tmp_path, monkeypatch):
     text = target.read_text()
     assert report["paragraphs"] == report["trajectories"] > 10 and text.count("In this game X plays") == report[
         "paragraphs"]
+
+
+def test_pooling_seeds_gives_the_interval_of_all_their_matches_together():
+    import importlib.util
+    import math
+
+    spec = importlib.util.spec_from_file_location("football_eval", ROOT / "benchmarks" / "football_eval.py")
+    fe = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(fe)
+
+    def row(diffs):
+        n, mean = len(diffs), sum(diffs) / len(diffs)
+        half = fe.Z95 * math.sqrt(sum((d - mean) ** 2 for d in diffs) / (n - 1)) / math.sqrt(n)
+        return {"games": n, "goal_diff": mean, "goal_diff_ci": [mean - half, mean + half],
+                "wins": sum(d > 0 for d in diffs), "draws": sum(d == 0 for d in diffs),
+                "losses": sum(d < 0 for d in diffs)}
+
+    one, two = [1, 0, -2, 3, 0, 1], [-1, -1, 0, -3, 2]
+    got, want = fe.pooled([row(one), row(two)]), row(one + two)
+    assert got["goal_diff"] == pytest.approx(want["goal_diff"])
+    assert got["goal_diff_ci"] == pytest.approx(want["goal_diff_ci"])
+    assert (got["games"], got["wins"], got["losses"]) == (11, 4, 4)
+    assert got["seeds"] == pytest.approx([row(one)["goal_diff"], row(two)["goal_diff"]])
+    assert fe._SEED_TAG.sub("", "uri-s2+override") == "uri+override" and fe._SEED_TAG.sub("", "uri-s12") == "uri"
