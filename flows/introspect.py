@@ -86,6 +86,9 @@ def run_introspect(domain: str, settings: Settings) -> dict[str, Any]:
     if table.num_rows < full.num_rows:
         log.warning("%d transitions name an action outside the action space; they are not trained on",
                     full.num_rows - table.num_rows)
+    if full.num_rows == 0:
+        raise RuntimeError(f"no transitions in {folder}: every trajectory ended at its first step (the model's "
+                           "answers were never valid; see reports/rehearse.json), so there is nothing to train on")
     if table.num_rows == 0:
         raise RuntimeError(f"no trainable transitions in {folder}: every imagined action was out of range")
     fingerprint = dataset_fingerprint(folder)

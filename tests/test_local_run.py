@@ -20,10 +20,12 @@ if importlib.util.find_spec("llama_cpp") is None or importlib.util.find_spec("ll
     pytest.skip("the local model is not installed (make setup-local)", allow_module_level=True)
 
 # Each call of the 135M model takes seconds on one thread, so the run is cut to the bone: one extract batch of
-# four paragraphs, two trajectories of at most two steps (one instantiation, shared), and an evaluation without
-# the LLM opponents and the behaviour policy (LLM calls on every move). About 40 calls. The re-asks stay: without
-# them a run whose two first moves were both out of range left nothing to train on and failed.
-SMALL = {"URI_UNDERSTAND__MAX_SEGMENTS": "4", "URI_REHEARSE__TRAJECTORIES": "2", "URI_REHEARSE__BATCH_SIZE": "2",
+# four paragraphs, four trajectories of at most two steps (one instantiation, shared), and an evaluation without
+# the LLM opponents and the behaviour policy (LLM calls on every move). About 50 calls. The re-asks stay: without
+# them a run whose first moves were all out of range left nothing to train on and failed. llama.cpp does not
+# answer a seeded request the same way twice here, so two trajectories were not enough: in one CI run both
+# ended at their first step (a move never valid, a next board never valid) and the run had nothing to train on.
+SMALL = {"URI_UNDERSTAND__MAX_SEGMENTS": "4", "URI_REHEARSE__TRAJECTORIES": "4", "URI_REHEARSE__BATCH_SIZE": "4",
          "URI_REHEARSE__HORIZON": "2",
          "URI_EVALUATE__GAMES": "1", "URI_EVALUATE__BEHAVIOUR_GAMES": "0",
          "URI_EVALUATE__OPPONENTS": '["random", "minimax", "minimax-noise"]'}
@@ -45,5 +47,5 @@ def test_tiny_run_on_smollm2_completes_and_counts_valid_answers(tmp_path: Path) 
         answered = figures["valid_first"] + figures["valid_after_reask"] + figures["never_valid"]
         assert figures["calls"] > 0 and answered > 0, figures
     assert summary["stages"]["understand"]["segments"] == 4
-    assert summary["stages"]["rehearse"]["trajectories"] == 2
+    assert summary["stages"]["rehearse"]["trajectories"] == 4
     assert summary["evaluation"], "no evaluation rows"

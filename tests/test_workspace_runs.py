@@ -160,6 +160,21 @@ def test_a_failed_flow_prints_one_line_and_its_log(prefect_harness: None, clean_
     assert "Traceback" in text and "DatasetError" in text
 
 
+def test_a_rehearsal_that_imagined_nothing_says_so_before_training(prefect_harness: None, clean_env: Path,
+                                                                  tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from flows.cli import app
+    from uri_core.rehearse.dataset import write_batch
+
+    ws = tmp_path / "nothing"
+    write_batch(ws / "datasets" / "imaginary", 0, [])     # every trajectory ended at its first step
+    result = CliRunner().invoke(app, ["introspect", "tictactoe", "--preset", "tiny", "--workspace", str(ws)])
+    assert result.exit_code == 1
+    assert "no transitions in" in result.stderr and "answers were never valid" in result.stderr, result.stderr
+    assert not (ws / "models").exists()
+
+
 def test_only_transient_faults_are_retried_in_a_flow(prefect_harness: None, clean_env: Path, tmp_path: Path) -> None:
     from prefect import flow, task
 
