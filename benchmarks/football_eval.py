@@ -109,7 +109,7 @@ def pooled_table(path: Path) -> str:
     rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
     groups = list(dict.fromkeys(_SEED_TAG.sub("", r["player"]) for r in rows))
     levels = [lv for lv in LEVELS if any(r["level"] == lv for r in rows)]
-    out = ["| configuration | seeds | " + " | ".join(levels) + " |", "|---|---|" + "---|" * len(levels)]
+    out = ["| configuration | training runs | " + " | ".join(levels) + " |", "|---|---|" + "---|" * len(levels)]
     for group in groups:
         members = [r for r in rows if _SEED_TAG.sub("", r["player"]) == group]
         cells = []
