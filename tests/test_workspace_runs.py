@@ -152,9 +152,11 @@ def test_a_failed_flow_prints_one_line_and_its_log(prefect_harness: None, clean_
     ws = tmp_path / "empty"
     result = CliRunner().invoke(app, ["introspect", "tictactoe", "--preset", "tiny", "--workspace", str(ws)])
     assert result.exit_code == 1
-    lines = [line for line in result.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1 and lines[0].startswith("error: no imaginary data in"), lines
-    log = Path(lines[0].rsplit("(log: ", 1)[1].rstrip(")"))
+    # Prefect's own progress lines reach stderr too when its logging is first set up inside this runner
+    errors = [line for line in result.stderr.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and errors[0].startswith("error: no imaginary data in"), result.stderr
+    assert "Traceback" not in result.stderr
+    log = Path(errors[0].rsplit("(log: ", 1)[1].rstrip(")"))
     assert log.parent == ws.resolve() / "logs" and log.name.startswith("introspect-")
     text = log.read_text()
     assert "Traceback" in text and "DatasetError" in text
