@@ -6,7 +6,7 @@ The last variant is a diagnostic, not the project's override: it asks whether ha
 to the rule-based AI is where the override's cost lies. It prints one JSON line per variant: goal
 difference per match with its 95% interval, goals for and against, wins, losses and the fraction of steps
 the rule-based AI took, in all and by reason (set piece, their ball, a loose ball
-either side touched last). Seeds: match g plays `first + g`; the README's split uses --first 91001, a range the
+we touched last, one they touched last or nobody has touched yet). Seeds: match g plays `first + g`; the README's split uses --first 91001, a range the
 evaluation table (`football_eval.py --seed 7`: 70,049 on) never plays.
 
 Usage: python benchmarks/override_split.py POLICY --level paper-easy --games 10 --first 91001
