@@ -1,4 +1,4 @@
-"""Which part of appendix B.3's override helps or hurts a player: the same matches (same seeds) played with
+"""Which part of appendix B.3's override helps or hurts a player: matches on the same seeds played with
 the override off, as the env has it (`rules.overrides`), and with the duel part limited to a ball the other
 side has or touched last (a loose ball between our own touches or in our own pass stays with the player).
 
@@ -23,6 +23,8 @@ from typing import Any
 
 import numpy as np
 
+from uri_core.evaluate import Z95
+
 VARIANTS = ("off", "b3", "theirs-only")
 WHY = ("set_piece", "theirs", "loose_we_touched_last", "loose_they_touched_last")
 
@@ -37,17 +39,14 @@ def _why(state: dict[str, Any], last_team: int) -> str:
 
 def fires(variant: str, state: dict[str, Any], last_team: int) -> bool:
     """Whether the rule-based AI acts under `variant`; `last_team` is the side that touched the ball last
-    (1 us, 2 them, 0 nobody yet)."""
+    (1 us, 2 them, 0 nobody yet). `theirs-only` is B.3's rule with a loose ball we touched last counted ours."""
     from envs.football.rules import overrides
 
     if variant == "off":
         return False
-    if variant == "b3" or state["game_mode"] != "Normal":
-        return overrides(state)
-    me = state[f"player_{state['active_player']}"]["zone"]
-    ball = state["ball_zone"]
-    theirs = state["ball_ownership"] == 2 or (state["ball_ownership"] == 0 and last_team != 1)
-    return theirs and max(abs(me[0] - ball[0]), abs(me[1] - ball[1])) <= 1
+    if variant == "theirs-only" and state["ball_ownership"] == 0 and last_team == 1:
+        state = {**state, "ball_ownership": 1}
+    return overrides(state)
 
 
 def match(args: tuple[str, str, int, str]) -> dict[str, Any]:
@@ -97,7 +96,7 @@ def main() -> None:
             jobs = [(args.policy, args.level, args.first + g, variant) for g in range(args.games)]
             rows = list(pool.map(match, jobs))
             gd = np.array([r["left"] - r["right"] for r in rows], dtype=float)
-            half = 1.959963984540054 * gd.std(ddof=1) / math.sqrt(len(gd)) if len(gd) > 1 else 0.0
+            half = Z95 * gd.std(ddof=1) / math.sqrt(len(gd)) if len(gd) > 1 else 0.0
             print(json.dumps({
                 "policy": args.policy, "level": args.level, "variant": variant, "games": len(gd),
                 "seeds": f"{args.first}-{args.first + args.games - 1}", "goal_diff": round(gd.mean(), 3),
