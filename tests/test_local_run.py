@@ -19,19 +19,20 @@ if importlib.util.find_spec("llama_cpp") is None or importlib.util.find_spec("ll
         raise RuntimeError("the local model is not installed: run `make setup-local`")
     pytest.skip("the local model is not installed (make setup-local)", allow_module_level=True)
 
-# Each call of the 135M model takes seconds on one thread, so the run is cut to the bone: one extract batch of
-# four paragraphs, four trajectories of at most two steps (one instantiation, shared), and an evaluation without
-# the LLM opponents and the behaviour policy (LLM calls on every move). About 50 calls. The re-asks stay: without
-# them a run whose first moves were all out of range left nothing to train on and failed. llama.cpp does not
-# answer a seeded request the same way twice here, so two trajectories were not enough: in one CI run both
-# ended at their first step (a move never valid, a next board never valid) and the run had nothing to train on.
+# Each call of the 135M model takes seconds (it reads a prompt at about 70 tokens/s on two cores), so the run is
+# cut to the bone: one extract batch of four paragraphs, four trajectories of at most two steps (one
+# instantiation, shared), and an evaluation without the LLM opponents and the behaviour policy (LLM calls on every
+# move). About 40 calls. The re-asks stay: without them a run whose first moves were all out of range left nothing
+# to train on and failed. llama.cpp does not answer a seeded request the same way twice here, so two trajectories
+# were not enough: in one CI run both ended at their first step (a move never valid, a next board never valid)
+# and the run had nothing to train on.
 SMALL = {"URI_UNDERSTAND__MAX_SEGMENTS": "4", "URI_REHEARSE__TRAJECTORIES": "4", "URI_REHEARSE__BATCH_SIZE": "4",
          "URI_REHEARSE__HORIZON": "2",
          "URI_EVALUATE__GAMES": "1", "URI_EVALUATE__BEHAVIOUR_GAMES": "0",
          "URI_EVALUATE__OPPONENTS": '["random", "minimax", "minimax-noise"]'}
 
 
-@pytest.mark.timeout(1800)  # about 7 s a call on one thread; the suite's 900 s default is too short here
+@pytest.mark.timeout(1800)  # 670-890 s measured, about 40 calls; the suite's 900 s default is too short here
 def test_tiny_run_on_smollm2_completes_and_counts_valid_answers(tmp_path: Path) -> None:
     env = {k: v for k, v in os.environ.items() if not k.startswith("URI_")} | SMALL
     env["PREFECT_LOCAL_STORAGE_PATH"] = str(tmp_path / "prefect")

@@ -1,7 +1,9 @@
 """The in-process llama.cpp provider `local/<model>`: `local/smollm2` or `local/path/to/model.gguf`.
 
-The model is loaded once per process (per file and context size) with one thread, and its output is
-constrained by llama.cpp's JSON-schema grammar to the schema the caller passes in response_format.
+The model is loaded once per process (per file and context size). It generates on one thread and reads its
+prompt on every core this process may use, where two threads doubled the speed (SmolLM2 on a 2-core machine
+here: 35 prompt tokens/s on one core, 71 on two; it generates 16 tokens/s on one). Its output is constrained
+by llama.cpp's JSON-schema grammar to the schema the caller passes in response_format.
 llama-cpp-python is optional: `make setup-local` installs it (built portably) and the SmolLM2 GGUF.
 """
 
@@ -10,6 +12,7 @@ from __future__ import annotations
 import asyncio
 import importlib.util
 import json
+import os
 import threading
 from pathlib import Path
 from typing import Any
@@ -79,8 +82,8 @@ def load(name: str, n_ctx: int = DEFAULT_N_CTX) -> Any:
         if key not in _models:
             llama_cpp = _llama_cpp()
             try:
-                llm = llama_cpp.Llama(model_path=key[0], n_ctx=n_ctx, n_threads=1, n_threads_batch=1,
-                                      verbose=False)
+                llm = llama_cpp.Llama(model_path=key[0], n_ctx=n_ctx, n_threads=1,
+                                      n_threads_batch=len(os.sched_getaffinity(0)), verbose=False)
             except (ValueError, RuntimeError) as err:
                 raise LocalModelError(f"llama.cpp could not load {path}: {err}") from err
             _models[key] = llm
