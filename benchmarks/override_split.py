@@ -29,57 +29,45 @@ VARIANTS = ("off", "b3", "theirs-only")
 WHY = ("set_piece", "theirs", "loose_we_touched_last", "loose_they_touched_last")
 
 
-def _why(state: dict[str, Any], last_team: int) -> str:
-    if state["game_mode"] != "Normal":
-        return "set_piece"
-    if state["ball_ownership"] == 2:
-        return "theirs"
-    return "loose_we_touched_last" if last_team == 1 else "loose_they_touched_last"
+class Variant:
+    """The override predicate of one variant for one match (GRFEnv calls it once per step): it tracks the
+    side that touched the ball last (1 us, 2 them, 0 nobody yet) and counts the steps it hands over, by reason."""
 
+    def __init__(self, name: str) -> None:
+        self.name, self.last_team = name, 0
+        self.why = dict.fromkeys(WHY, 0)
 
-def fires(variant: str, state: dict[str, Any], last_team: int) -> bool:
-    """Whether the rule-based AI acts under `variant`; `last_team` is the side that touched the ball last
-    (1 us, 2 them, 0 nobody yet). `theirs-only` is B.3's rule with a loose ball we touched last counted ours."""
-    from envs.football.rules import overrides
+    def __call__(self, state: dict[str, Any]) -> bool:
+        from envs.football.rules import overrides
 
-    if variant == "off":
-        return False
-    if variant == "theirs-only" and state["ball_ownership"] == 0 and last_team == 1:
-        state = {**state, "ball_ownership": 1}
-    return overrides(state)
+        self.last_team = state["ball_ownership"] or self.last_team
+        if self.name == "off":
+            return False
+        seen = state
+        if self.name == "theirs-only" and state["ball_ownership"] == 0 and self.last_team == 1:
+            seen = {**state, "ball_ownership": 1}  # B.3's rule with a loose ball we touched last counted ours
+        fired = overrides(seen)
+        if fired:
+            self.why[self.reason(state)] += 1
+        return fired
+
+    def reason(self, state: dict[str, Any]) -> str:
+        if state["game_mode"] != "Normal":
+            return "set_piece"
+        if state["ball_ownership"] == 2:
+            return "theirs"
+        return "loose_we_touched_last" if self.last_team == 1 else "loose_they_touched_last"
 
 
 def match(args: tuple[str, str, int, str]) -> dict[str, Any]:
-    import torch
+    from envs.football.evaluate import play_one
 
-    from envs.football import FootballDomain
-    from envs.football.evaluate import load_football_player
-    from envs.football.rules import RuleBasedAI
-
-    spec, level, seed, variant = args
-    torch.set_num_threads(1)
-    player, rules = load_football_player(spec), RuleBasedAI()
-    rng = np.random.default_rng(seed)
-    env = FootballDomain().make_env(level, override=False)
-    try:
-        _, info = env.reset(seed=seed)
-        done, last_team, steps, taken = False, 0, 0, 0
-        why = dict.fromkeys(WHY, 0)
-        while not done:
-            state = info["state"]
-            last_team = state["ball_ownership"] or last_team
-            action = player.act(state, rng)
-            if fires(variant, state, last_team):
-                action, taken = rules.act_raw(info["raw"], rng), taken + 1
-                why[_why(state, last_team)] += 1
-            steps += 1
-            _, _, term, trunc, info = env.step(action)
-            done = term or trunc
-    finally:
-        env.close()
-    left, right = info["state"]["score"]
-    return {"left": left, "right": right, "taken": taken / max(steps, 1),
-            **{k: v / max(steps, 1) for k, v in why.items()}}
+    spec, level, seed, name = args
+    variant = Variant(name)
+    score = play_one(spec, level, seed, override=variant)
+    steps = max(score["steps"], 1)
+    return {"left": score["left"], "right": score["right"], "taken": score["overridden"],
+            **{k: v / steps for k, v in variant.why.items()}}
 
 
 def main() -> None:

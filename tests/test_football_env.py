@@ -2,10 +2,16 @@
 
 from __future__ import annotations
 
+import importlib.util
+import os
+
 import numpy as np
 import pytest
 
-gfootball = pytest.importorskip("gfootball.env.football_env", reason="gfootball is not installed")
+if importlib.util.find_spec("gfootball") is None:
+    if os.environ.get("CI", "").lower() in ("1", "true"):
+        raise RuntimeError("gfootball is not installed: run `make setup-football`")
+    pytest.skip("gfootball is not installed (make setup-football)", allow_module_level=True)
 
 import gymnasium  # noqa: E402
 from gymnasium.utils.env_checker import check_env  # noqa: E402
@@ -76,6 +82,26 @@ def test_override_hands_set_pieces_and_duels_to_the_rule_based_ai():
                 break
         assert info["overridden"] == expected > 0     # the kick-off at least is a set piece
         assert info["outcome"] in ("win", "draw", "loss") and trunc
+    finally:
+        env.close()
+
+
+def test_an_override_predicate_replaces_b3_and_sees_each_state_once():
+    seen = []
+
+    def every_other_step(state):
+        seen.append(state)
+        return len(seen) % 2 == 0
+
+    env = FootballDomain().make_env("paper-easy", max_steps=12, override=every_other_step)
+    try:
+        _, info = env.reset(seed=5)
+        states = []
+        for _ in range(12):
+            states.append(info["state"])
+            _, _, term, trunc, info = env.step(0)
+        assert seen == states                       # the state each step acted on, once, in order
+        assert info["overridden"] == 6              # the kick-off's set piece alone does not count
     finally:
         env.close()
 

@@ -5,13 +5,16 @@ directly. The learner is the left team's active player; the right team is GRF's 
 scenario's difficulty, or at `difficulty` when given. Observations are the imaginary state's vector;
 `info` carries the state dict ("state"), GRF's raw observation ("raw"), at the end the "outcome" ("win",
 "draw", "loss" by the score), and with `override=True` the number of steps the rule-based AI took over
-("overridden"): appendix B.3's low-level control, see rules.overrides.
+("overridden"): appendix B.3's low-level control, see rules.overrides. `override` may also be a predicate
+over the state dict, called once per step, for a diagnostic variant of that control
+(benchmarks/override_split.py).
 """
 
 from __future__ import annotations
 
 import sys
 import types
+from collections.abc import Callable
 from typing import Any
 
 import gymnasium
@@ -48,7 +51,7 @@ class GRFEnv(gymnasium.Env):
     metadata = {"render_modes": []}
 
     def __init__(self, scenario: str = "11_vs_11_stochastic", difficulty: float | None = None,
-                 max_steps: int | None = None, override: bool = False) -> None:
+                 max_steps: int | None = None, override: bool | Callable[[dict[str, Any]], bool] = False) -> None:
         if scenario not in SCENARIOS:
             raise ValueError(f"unknown scenario {scenario!r}; choose one of {list(SCENARIOS)}")
         if difficulty is not None and not 0.0 <= difficulty <= 1.0:
@@ -66,7 +69,9 @@ class GRFEnv(gymnasium.Env):
         if difficulty is not None:
             _install_custom_level()
             values.update(level=_CUSTOM_LEVEL, uri_base_level=scenario, uri_difficulty=difficulty)
-        self.scenario, self.difficulty, self.max_steps, self.override = scenario, difficulty, max_steps, override
+        self.scenario, self.difficulty, self.max_steps = scenario, difficulty, max_steps
+        self.override = bool(override)
+        self._overrides = override if callable(override) else overrides
         self._rules = RuleBasedAI()
         self._overridden = 0
         self._config = gf_config.Config(values)
@@ -93,7 +98,7 @@ class GRFEnv(gymnasium.Env):
     def step(self, action: Any):
         if not self.action_space.contains(action):
             raise ValueError(f"action must be an integer in 0..{N_ACTIONS - 1}, got {action!r}")
-        if self.override and overrides(self._state):
+        if self.override and self._overrides(self._state):
             action = self._rules.act_raw(self._raw, self.np_random)
             self._overridden += 1
         raw, reward, done, gf_info = self._env.step(int(action))

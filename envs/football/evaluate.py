@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import multiprocessing
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 from typing import Any
@@ -38,9 +38,10 @@ def load_football_player(spec: str, **deps: Any) -> Opponent:
     return load_player(domain, spec)
 
 
-def play_one(spec: str | Opponent, level: str, seed: int, override: bool = False,
+def play_one(spec: str | Opponent, level: str, seed: int, override: bool | Callable[[dict[str, Any]], bool] = False,
              max_steps: int | None = None) -> dict[str, Any]:
-    """One match of player `spec` (a baseline name, a policy path or a player) at `level`; its score."""
+    """One match of player `spec` (a baseline name, a policy path or a player) at `level`; its score.
+    `override`: B.3's control on or off, or a predicate over the state in its place (see GRFEnv)."""
     from envs.football import FootballDomain
     from envs.football.rules import RuleBasedAI
 
