@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import importlib.util
 import logging
+import os
 import random
 import sys
 from collections.abc import Callable
@@ -31,6 +33,16 @@ def _keep_absl_off_pytest_capture() -> None:
 
 
 _keep_absl_off_pytest_capture()
+
+
+def require_installed(modules: tuple[str, ...], what: str, setup: str) -> None:
+    """At a test module's top: skip it when one of `modules` is missing, except under CI (CI=true), where a
+    missing dependency is an error that names the make target installing it."""
+    if all(importlib.util.find_spec(m) is not None for m in modules):
+        return
+    if os.environ.get("CI", "").lower() in ("1", "true"):
+        raise RuntimeError(f"{what} is not installed: run `make {setup}`")
+    pytest.skip(f"{what} is not installed (make {setup})", allow_module_level=True)
 
 
 @pytest.fixture(autouse=True)

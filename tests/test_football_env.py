@@ -2,16 +2,11 @@
 
 from __future__ import annotations
 
-import importlib.util
-import os
-
 import numpy as np
 import pytest
+from conftest import require_installed
 
-if importlib.util.find_spec("gfootball") is None:
-    if os.environ.get("CI", "").lower() in ("1", "true"):
-        raise RuntimeError("gfootball is not installed: run `make setup-football`")
-    pytest.skip("gfootball is not installed (make setup-football)", allow_module_level=True)
+require_installed(("gfootball",), "gfootball", "setup-football")
 
 import gymnasium  # noqa: E402
 from gymnasium.utils.env_checker import check_env  # noqa: E402

@@ -74,6 +74,13 @@ _models_lock = threading.Lock()
 _run_locks: dict[tuple[str, int], threading.Lock] = {}
 
 
+def _usable_cores() -> int:
+    """The cores this process may run on (os.sched_getaffinity is Linux-only; elsewhere all of them)."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
+
+
 def load(name: str, n_ctx: int = DEFAULT_N_CTX) -> Any:
     """The llama_cpp.Llama for `name`, loaded once per process and context size."""
     path = model_path(name)
@@ -83,7 +90,7 @@ def load(name: str, n_ctx: int = DEFAULT_N_CTX) -> Any:
             llama_cpp = _llama_cpp()
             try:
                 llm = llama_cpp.Llama(model_path=key[0], n_ctx=n_ctx, n_threads=1,
-                                      n_threads_batch=len(os.sched_getaffinity(0)), verbose=False)
+                                      n_threads_batch=_usable_cores(), verbose=False)
             except (ValueError, RuntimeError) as err:
                 raise LocalModelError(f"llama.cpp could not load {path}: {err}") from err
             _models[key] = llm
