@@ -230,7 +230,7 @@ def test_carrying_the_ball_goes_where_the_sentence_says():
     [back] = codes("When you have the ball, carry it back towards your own goal.", "policy")
     [on] = codes("When you have the ball, carry it towards the opponent's goal.", "policy")
     assert "return move_towards(obs, OWN_GOAL)" in back and "i_have_ball(obs)" in back
-    assert "return run_towards(obs, OPPONENT_GOAL)" in on
+    assert "return move_towards(obs, OPPONENT_GOAL)" in on
     for text in ("Carry the ball away from your own goal.", "Carry the ball forward and never turn back towards "
                  "your own goal.", "Dribble out of your own end."):
         assert "OWN_GOAL" not in codes(text, "policy")[0], text
@@ -316,32 +316,12 @@ def test_the_mirror_turns_the_pitch_round_and_back():
         {k: v for k, v in state.items() if k.startswith("player_") or k.startswith("ball")}
 
 
-def test_a_dribble_switches_the_dribble_on_and_a_run_switches_it_off_then_each_carries_the_ball_to_goal():
+def test_a_dribble_switches_the_dribble_on_then_carries_the_ball_towards_goal():
     dribble = compose("policy", codes("With the ball, dribble.", "policy"), params=("obs",))
     state = carrier([12, 4])
     assert act(state, dribble) == P.ACTIONS["action_dribble"]
     on = S.canonical({**state, "sticky_actions": ["Dribble"]})
     assert act(on, dribble) == P.move_towards(on, P.OPPONENT_GOAL)
-    run = compose("policy", codes("With the ball, run at goal.", "policy"), params=("obs",))
-    assert act(on, run) == P.ACTIONS["action_release_dribble"]          # a run is no dribble: the dribble off
-    assert act(state, run) == P.move_towards(state, P.OPPONENT_GOAL) != act(on, run)
-
-
-@pytest.mark.parametrize("sentence", ["Dribbling slows the player down.", "A player who dribbles loses pace.",
-                                      "Keeping the ball close makes the player slower."])
-def test_a_dribble_that_slows_the_player_down_moves_him_on_half_the_steps(sentence):
-    assert bodies(sentence, "dynamics") == {"    if dribbling(obs):\n        return slows_down(0.5)"}
-    slow = [compose("dynamics", codes(sentence, "dynamics"), params=PARAMS["dynamics"])]
-    dribbling = S.canonical({**facing_east(blank()), "sticky_actions": ["Dribble"]})
-    moved = [imagine(dribbling, 0, slow, random.Random(s))[0] for s in range(400)]
-    ahead = [n for n in moved if n["player_9"]["zone"] == [11, 6]]
-    assert 0.4 < len(ahead) / 400 < 0.6 and all(n["ball_zone"] == [11, 6] for n in ahead)
-    assert all(n["player_9"]["zone"] in ([10, 6], [11, 6]) for n in moved)
-    running = facing_east(blank())                                      # the dribble off: every step a zone
-    assert all(imagine(running, 0, slow, random.Random(s))[0]["player_9"]["zone"] == [11, 6] for s in range(50))
-    assert all(imagine(dribbling, 0, [], random.Random(s))[0]["player_9"]["zone"] == [11, 6] for s in range(50))
-    assert bodies("Dribbling slows the player down a lot.", "dynamics") == \
-        {"    if dribbling(obs):\n        return slows_down(0.25)"}
 
 
 def test_after_a_goal_the_knowledge_says_who_kicks_off():

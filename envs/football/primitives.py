@@ -30,7 +30,6 @@ simulator knows of the game besides the mechanics its sim_info states:
 | `direction_to(a, b)` | the compass direction from zone a to zone b ("east" ... or "none") |
 | `move_towards(obs, z)` | the movement action taking the active player one zone towards z (idle if there) |
 | `dribble_towards(obs, z)` | a dribble towards z: the dribble switched on (`action_dribble`) while it is off, then the movement towards z |
-| `run_towards(obs, z)` | a run with the ball towards z, which is no dribble: the dribble released (`action_release_dribble`) while it is on, then the movement towards z |
 | `teammates(obs)`, `opponents(obs)` | our players other than the active one; the opponents |
 | `nearest_opponent(obs, z=None)`, `nearest_teammate(obs, z=None)` | the index nearest zone z (default: the active player's) |
 | `distance_to_nearest_opponent(obs)`, `distance_to_nearest_teammate(obs)` | metres, from the active player |
@@ -230,11 +229,6 @@ def dribble_towards(obs: Any, z: Zone) -> int:
     return move_towards(obs, z) if dribbling(obs) else ACTIONS["action_dribble"]
 
 
-def run_towards(obs: Any, z: Zone) -> int:
-    # the sticky dribble modifier left on would make the run a dribble
-    return ACTIONS["action_release_dribble"] if dribbling(obs) else move_towards(obs, z)
-
-
 # ------------------------------------------------------------------------------------------ players
 
 def teammates(obs: Any) -> list[int]:
@@ -360,7 +354,7 @@ _FUNCTIONS = (zone_of, role_of, my_zone, my_role, facing, ball_zone, ball_owner,
               teammate_has_ball, they_have_ball, ball_is_loose, sprinting, dribbling, is_move, is_pass, is_shot,
               in_own_half, in_opponent_half, in_own_box, in_opponent_box, near_own_box, near_opponent_box, on_wing,
               in_front_of_goal, distance, distance_to_goal, distance_to_own_goal, angle_to_goal, direction_to,
-              move_towards, dribble_towards, run_towards, teammates, opponents, nearest_opponent, nearest_teammate, distance_to_nearest_opponent,
+              move_towards, dribble_towards, teammates, opponents, nearest_opponent, nearest_teammate, distance_to_nearest_opponent,
               distance_to_nearest_teammate, opponents_near, teammates_near, space_ahead, teammate_in_direction,
               on_ball_path, game_mode, minute, score_difference, scored, conceded, lost_ball, won_ball,
               gained_ground, falls_with)

@@ -8,17 +8,15 @@ clause as one of three things, and writes pseudocode over envs/football/primitiv
   policy rules `def rule(obs)`: under the clause's conditions, the action each verb names
   (`return action_shot`, `return move_towards(obs, OWN_GOAL)`), or `avoid(action)` where it is negated or
   set aside ("never", "do not", "rather than"). To dribble is to run with the ball under close control, towards
-  the opponent's goal: `dribble_towards(obs, OPPONENT_GOAL)`; to run at goal or cut inside with the ball is
-  no dribble: `run_towards(obs, OPPONENT_GOAL)` (the dribble released first where it is on). A verb carries
-  what it needs: one that plays the ball needs the ball (`i_have_ball(obs)`), one that goes for it needs the
-  ball not ours; at a set piece the taker needs only that it is not the opponents' ball.
+  the opponent's goal: `dribble_towards(obs, OPPONENT_GOAL)`. A verb carries what it needs: one that plays the
+  ball needs the ball (`i_have_ball(obs)`), one that goes for it needs the ball not ours; at a set piece the
+  taker needs only that it is not the opponents' ball.
 - a statement of worth ("... is the worst outcome", "is encouraging") gives a reward rule
   `def rule(obs, action, nxt)` returning -2..2 where the event it names happened.
 - a statement of fact about passes, shots, tackles and restarts gives a dynamics rule
   `def rule(obs, action, nxt)` returning what the imagined step should do: `pass_to(player)`,
   `intercepted(chance)`, `goal_chance(chance)`, `loses_ball(chance)`, `wins_ball(chance)`,
-  `slows_down(share)` (the player moves a zone on that share of steps: one half, a quarter where it slows him
-  "much", three quarters "slightly"), `restart(mode)`, `kickoff_by(team)`. `nxt` is the step imagined so far (after a pass, the ball is at
+  `restart(mode)`, `kickoff_by(team)`. `nxt` is the step imagined so far (after a pass, the ball is at
   the receiver). Likelihood words give the chances: "always" 1, "very likely" 0.9, "likely", "usually",
   "a real chance" 0.6, "can", "may", "might" 0.3, "rarely", "hard" 0.1, "almost never" 0.05, "never" 0; a
   comparison with no base ("more likely") is not read. "X falls with distance / the angle" is read as
@@ -128,12 +126,6 @@ LEXICON: tuple[tuple[str, str], ...] = (
     (r"conced(?:e|es|ed|ing)(?: a goal)?|(?:a )?goals? against(?: you| us| them)?|let(?:s|ting)? in a goal", "GOAL_AGAINST"),
     (r"scor(?:e|es|ed|ing)(?: a goal| goals)?|goes in|go in|finds? the net|(?:a |the )?goal (?:is |was )?scored"
      r"|after a goal|(?:a )?goals? for (?:your|our|the|his) (?:team|side)|(?:a )?goals? for (?:you|us)", "GOAL_FOR"),
-    (r"slow(?:s|ed)? (?:him|you|them|(?:the|a|an|his|your|their) (?:\w+ )?(?:player|carrier|dribbler|runner|man|attacker"
-     r"|forward|winger|team|side|attack|run|progress)) down|slows down (?:the|a|an|his|your|their|him|you)"
-     r"|(?:makes?|making) (?:him|you|them|the (?:player|carrier|dribbler|runner)) slow(?:er)?|(?:is|are|becomes?|gets?) slow"
-     r"|(?:los(?:e|es|ing)|costs?(?: (?:him|you|them|(?:the|a) (?:player|carrier|dribbler|runner)))?"
-     r"|reduc(?:e|es|ing)(?: (?:his|your|their|the player's))?)"
-     r" (?:speed|pace)", "SLOW"),
     (r"restarts?|resumes?|starts? again|begins? again", "RESTART"),
     (r"(?:the )?(?:team|side) that conceded|(?:the )?conceding (?:team|side)|(?:the )?team that let (?:it|the goal) in",
      "CONCEDING_TEAM"),
@@ -243,8 +235,8 @@ ACTION = {
     "LONG_PASS": "action_long_pass", "HIGH_PASS": "action_high_pass", "CLEAR": "action_long_pass",
     "DRIBBLE": "dribble_towards(obs, OPPONENT_GOAL)", "SPRINT": "action_sprint", "RELEASE_SPRINT": "action_release_sprint",
     "SLIDE": "action_sliding", "STAND": "action_idle",
-    "RUN_GOAL": "run_towards(obs, OPPONENT_GOAL)",
-    "CUT_INSIDE": "run_towards(obs, [my_zone(obs)[0] + 1, 6])",
+    "RUN_GOAL": "move_towards(obs, OPPONENT_GOAL)",
+    "CUT_INSIDE": "move_towards(obs, [my_zone(obs)[0] + 1, 6])",
     "PRESS": "move_towards(obs, ball_zone(obs))",
     "SUPPORT": "move_towards(obs, [ball_zone(obs)[0] + 2, my_zone(obs)[1]])",
     "ADVANCE": "move_towards(obs, [my_zone(obs)[0] + 1, my_zone(obs)[1]])",
@@ -346,17 +338,6 @@ def _chance(tokens: list[Token]) -> float | None:
             return 0.9 if word in ("will", "would") else 0.6 if word in ("usually", "often", "typically", "tends",
                                                                          "tend") else 0.3
     return None
-
-
-def _slowness(tokens: list[Token]) -> float:
-    """The share of steps on which a slowed player still moves a zone: one half, a quarter where the slowing is
-    "much" or "a lot", three quarters where it is "slightly" or "a little"."""
-    text = " ".join(t.text for t in tokens)
-    if re.search(r"\b(?:slightly|a little|a bit|somewhat)\b", text):
-        return 0.75
-    if re.search(r"\b(?:greatly|much|a lot|badly|a great deal|considerably|very)\b", text):
-        return 0.25
-    return 0.5
 
 
 def _base_form(tok: Token, gerund: bool = False, present: bool = False) -> bool:
@@ -877,10 +858,6 @@ class FootballGrammar:
         if "TAKE_BALL" in concepts and "OPP" in concepts and chance is not None and acts & {"DRIBBLE", "SPRINT"}:
             state = "dribbling(obs)" if "DRIBBLE" in acts else "sprinting(obs)"
             rule([state, "i_have_ball(obs)", guard], f"loses_ball({chance})", "hard_to_take_the_ball")
-        if "SLOW" in concepts and acts & {"DRIBBLE", "SPRINT", "RUN_GOAL"}:   # "dribbling slows the player down"
-            state = "dribbling(obs)" if "DRIBBLE" in acts else "sprinting(obs)" if "SPRINT" in acts else \
-                "i_have_ball(obs)"
-            rule([state, guard], f"slows_down({_slowness(main)})", "slows_the_player_down")
         if goal and "RESTART" in concepts and any(t.concept == "MODE:KickOff" for t in main):
             rule([guard], "restart('KickOff')", "kick_off_after_a_goal")
         if goal and "CONCEDING_TEAM" in concepts:

@@ -23,7 +23,6 @@ circle, `mirror`). The dynamics knowledge decides, where it speaks:
 | whether a shot goes in (ours, or theirs from their end) | `goal_chance(chance)` | one time in ten, wherever it is taken |
 | whether our carrier loses a contested ball | `loses_ball(chance)` | a coin flip each step an opponent shares his zone |
 | whether a slide wins the ball | `wins_ball(chance)` | a coin flip when the slider is in the carrier's zone or on his path |
-| how fast the player we control moves | `slows_down(share)`: he moves his zone on that share of steps | a zone every step |
 | the restart after a goal | `restart(mode)` and `kickoff_by('conceding')` | a kick-off at the centre spot (sim_info), the ball loose there |
 
 Any other contest for the ball (our player entering an opposing carrier's zone) is the same coin flip. The
@@ -107,11 +106,6 @@ class WinsBall:
 
 
 @dataclass(frozen=True)
-class SlowsDown:
-    share: float
-
-
-@dataclass(frozen=True)
 class Restart:
     mode: str
 
@@ -124,7 +118,7 @@ class KickoffBy:
 def interpreter(rng: random.Random, effects: Effects) -> Interpreter:
     table = bind_composers(P.table())
     table.update(choice=rng_choice(rng), avoid=effects.avoid, pass_to=PassTo, intercepted=Intercepted,
-                 goal_chance=GoalChance, loses_ball=LosesBall, wins_ball=WinsBall, slows_down=SlowsDown, restart=Restart,
+                 goal_chance=GoalChance, loses_ball=LosesBall, wins_ball=WinsBall, restart=Restart,
                  kickoff_by=KickoffBy)
     return Interpreter(table)
 
@@ -271,14 +265,8 @@ def imagine(state: dict[str, Any], action: int, codes: list[str], rng: random.Ra
     shooter = _opponents_play(state, know.obs, nxt)
     if shooter is not None:
         return _their_shot(state, nxt, know, shooter, story)
-    slowed = know.ask(SlowsDown, nxt)
-    share = min(max(float(slowed.share), 0.0), 1.0) if slowed is not None and \
-        isinstance(slowed.share, int | float) else 1.0
     for i in range(22):
         p = nxt[f"player_{i}"]
-        if i == active and share < 1.0 and p["direction"] != "none" and know.rng.random() >= share:
-            story += f"; player {i} is slowed down and stays in his zone (he moves on {share:.2f} of steps)"
-            continue
         p["zone"] = _step_zone(p["zone"], p["direction"])
     if owner >= 0:
         nxt["ball_zone"] = list(nxt[f"player_{owner}"]["zone"])
@@ -448,8 +436,6 @@ GLOSSARY: tuple[tuple[str, str], ...] = (
     (r"move_towards\(obs, ball_zone\(obs\)\)", "run to the ball"),
     (r"move_towards\(obs, \[ball_zone\(obs\)\[0\] \+ 2, my_zone\(obs\)\[1\]\]\)", "run ahead of the ball in support"),
     (r"move_towards\(obs, \[ball_zone\(obs\)\[0\] - 1, ball_zone\(obs\)\[1\]\]\)", "get goal-side of the ball"),
-    (r"run_towards\(obs, OPPONENT_GOAL\)", "run with the ball towards the opponent's goal"),
-    (r"run_towards\(obs, \[my_zone\(obs\)\[0\] \+ 1, 6\]\)", "cut inside towards the centre"),
     (r"move_towards\(obs, \[my_zone\(obs\)\[0\] \+ 1, 6\]\)", "cut inside towards the centre"),
     (r"move_towards\(obs, \[my_zone\(obs\)\[0\] \+ 1, my_zone\(obs\)\[1\]\]\)", "move up one zone"),
     (r"move_towards\(obs, zone_of\(obs, nearest_opponent\(obs\)\)\)", "mark the nearest opponent"),
@@ -464,7 +450,6 @@ GLOSSARY: tuple[tuple[str, str], ...] = (
     (r"goal_chance\(([^()]*(?:\([^()]*\([^()]*\)[^()]*\)[^()]*)*)\)", r"the shot scores with chance \1"),
     (r"loses_ball\(([\d.]+)\)", r"the carrier loses the ball with chance \1"),
     (r"wins_ball\(([\d.]+)\)", r"the slide wins the ball with chance \1"),
-    (r"slows_down\(([\d.]+)\)", r"the player moves a zone on a share \1 of steps"),
     (r"restart\('(\w+)'\)", r"play restarts with a \1"), (r"kickoff_by\('(\w+)'\)", r"the \1 team kicks off"),
     (r"opponents_near\(nxt, ball_zone\(nxt\)\) >= (\d)", r"\1 or more opponents within a zone of the receiver"),
     (r"in_opponent_half\(ball_zone\(nxt\)\)", "the ball ends in the opponent's half"),
