@@ -1,13 +1,13 @@
 """Which part of appendix B.3's override helps or hurts a player: matches on the same seeds played with
-the override off, as the env has it (`rules.overrides`), and with the duel part limited to a ball the other
-side has or touched last (a loose ball between our own touches or in our own pass stays with the player).
+the override off, as the env has it (`rules.overrides`: a loose ball a left player had last stays ours), and
+with every loose ball counted against us (the override of the project before stop 23: the rule-based AI also
+took our own loose balls, between a carrier's touches and while our pass travelled).
 
-The last variant is a diagnostic, not the project's override: it asks whether handing our own loose ball
-to the rule-based AI is where the override's cost lies. It prints one JSON line per variant: goal
-difference per match with its 95% interval, goals for and against, wins, losses and the fraction of steps
-the rule-based AI took, in all and by reason (set piece, their ball, a loose ball
-we touched last, one they touched last or nobody has touched yet). Seeds: match g plays `first + g`; the README's split uses --first 91001, a range the
-evaluation table (`football_eval.py --seed 7`: 70,049 on) never plays.
+It prints one JSON line per variant: goal difference per match with its 95% interval, goals for and
+against, wins, losses and the fraction of steps the rule-based AI took, in all and by reason (set piece,
+their ball, a loose ball we touched last, one they touched last or nobody has touched yet). Seeds: match g
+plays `first + g`; the README's split uses --first 91001, a range the evaluation table
+(`football_eval.py --seed 7`: 70,049 on) never plays.
 
 Usage: python benchmarks/override_split.py POLICY --level paper-easy --games 10 --first 91001
 """
@@ -25,38 +25,35 @@ import numpy as np
 
 from uri_core.evaluate import Z95
 
-VARIANTS = ("off", "b3", "theirs-only")
+VARIANTS = ("off", "b3", "loose-theirs")
 WHY = ("set_piece", "theirs", "loose_we_touched_last", "loose_they_touched_last")
 
 
 class Variant:
-    """The override predicate of one variant for one match (GRFEnv calls it once per step): it tracks the
-    side that touched the ball last (1 us, 2 them, 0 nobody yet) and counts the steps it hands over, by reason."""
+    """The override predicate of one variant for one match (GRFEnv calls it once per step with the side
+    that owned the ball last: 1 us, 2 them, 0 nobody yet); it counts the steps it hands over, by reason."""
 
     def __init__(self, name: str) -> None:
-        self.name, self.last_team = name, 0
+        self.name = name
         self.why = dict.fromkeys(WHY, 0)
 
-    def __call__(self, state: dict[str, Any]) -> bool:
+    def __call__(self, state: dict[str, Any], last_touch: int) -> bool:
         from envs.football.rules import overrides
 
-        self.last_team = state["ball_ownership"] or self.last_team
         if self.name == "off":
             return False
-        seen = state
-        if self.name == "theirs-only" and state["ball_ownership"] == 0 and self.last_team == 1:
-            seen = {**state, "ball_ownership": 1}  # B.3's rule with a loose ball we touched last counted ours
-        fired = overrides(seen)
+        fired = overrides(state, last_touch if self.name == "b3" else 0)
         if fired:
-            self.why[self.reason(state)] += 1
+            self.why[self.reason(state, last_touch)] += 1
         return fired
 
-    def reason(self, state: dict[str, Any]) -> str:
+    @staticmethod
+    def reason(state: dict[str, Any], last_touch: int) -> str:
         if state["game_mode"] != "Normal":
             return "set_piece"
         if state["ball_ownership"] == 2:
             return "theirs"
-        return "loose_we_touched_last" if self.last_team == 1 else "loose_they_touched_last"
+        return "loose_we_touched_last" if last_touch == 1 else "loose_they_touched_last"
 
 
 def match(args: tuple[str, str, int, str]) -> dict[str, Any]:

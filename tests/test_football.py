@@ -12,7 +12,7 @@ import pytest
 
 from envs.football import FootballDomain
 from envs.football import state as S
-from envs.football.rules import RuleBasedAI, View, ZoneRuleBasedAI, decide, overrides
+from envs.football.rules import RuleBasedAI, View, ZoneRuleBasedAI, decide, overrides, touched_last
 from envs.football.sim import FootballResponder, imagine
 from uri_core.domain import IllegalAction, InvalidState, SimInfo, load_domain
 from uri_core.llm.sim import SimRequest, parse_request
@@ -215,21 +215,32 @@ def _zone_state(active_zone, ball_zone, ownership, mode="Normal") -> dict:
     return S.canonical(st)
 
 
-@pytest.mark.parametrize(("active", "ball", "ownership", "mode", "fires"), [
-    ((10, 6), (10, 6), 0, "Normal", True),        # a loose ball in his zone
-    ((10, 6), (11, 7), 2, "Normal", True),        # theirs, one zone away diagonally (Chebyshev 1)
-    ((10, 6), (9, 6), 0, "Normal", True),
-    ((10, 6), (11, 6), 1, "Normal", False),       # ours in an adjacent zone: no override
-    ((10, 6), (10, 6), 1, "Normal", False),       # ours in his own zone
-    ((10, 6), (12, 6), 2, "Normal", False),       # theirs at Chebyshev distance exactly 2: no override
-    ((10, 6), (12, 8), 0, "Normal", False),       # loose at distance exactly 2
-    ((10, 6), (12, 7), 2, "Normal", False),
-    ((10, 6), (18, 2), 1, "Corner", True),        # any set piece, wherever the ball is and whoever has it
-    ((3, 3), (15, 9), 2, "FreeKick", True),
-    ((10, 6), (10, 6), 1, "KickOff", True),
+@pytest.mark.parametrize(("active", "ball", "ownership", "mode", "last", "fires"), [
+    ((10, 6), (10, 6), 0, "Normal", 0, True),     # a loose ball in his zone nobody has had yet
+    ((10, 6), (10, 6), 0, "Normal", 2, True),     # a loose ball they had last: their pass, their clearance
+    ((10, 6), (10, 6), 0, "Normal", 1, False),    # a loose ball we had last: between our touches, our pass
+    ((10, 6), (11, 7), 2, "Normal", 1, True),     # theirs, one zone away diagonally (Chebyshev 1)
+    ((10, 6), (9, 6), 0, "Normal", 2, True),
+    ((10, 6), (11, 6), 1, "Normal", 1, False),    # ours in an adjacent zone: no override
+    ((10, 6), (10, 6), 1, "Normal", 1, False),    # ours in his own zone
+    ((10, 6), (12, 6), 2, "Normal", 2, False),    # theirs at Chebyshev distance exactly 2: no override
+    ((10, 6), (12, 8), 0, "Normal", 2, False),    # loose at distance exactly 2
+    ((10, 6), (12, 7), 2, "Normal", 2, False),
+    ((10, 6), (18, 2), 1, "Corner", 1, True),     # any set piece, wherever the ball is and whoever has it
+    ((3, 3), (15, 9), 2, "FreeKick", 2, True),
+    ((10, 6), (10, 6), 1, "KickOff", 1, True),
 ])
-def test_override_fires_exactly_on_the_b3_conditions(active, ball, ownership, mode, fires):
-    assert overrides(_zone_state(active, ball, ownership, mode)) is fires
+def test_override_fires_exactly_on_the_b3_conditions(active, ball, ownership, mode, last, fires):
+    assert overrides(_zone_state(active, ball, ownership, mode), last) is fires
+
+
+def test_the_side_that_had_the_ball_last_survives_a_loose_ball():
+    states = [_zone_state((10, 6), (10, 6), own) for own in (0, 1, 0, 0, 2, 0, 1)]
+    last, seen = 0, []
+    for st in states:
+        last = touched_last(last, st)
+        seen.append(last)
+    assert seen == [0, 1, 1, 1, 2, 2, 1]
 
 
 def _carrier_at(x: float, y: float, opponent: tuple[float, float] | None = None) -> dict:

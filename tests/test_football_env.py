@@ -64,14 +64,15 @@ def test_custom_difficulty_reaches_the_engine():
 
 
 def test_override_hands_set_pieces_and_duels_to_the_rule_based_ai():
-    from envs.football.rules import overrides
+    from envs.football.rules import overrides, touched_last
 
     env = FootballDomain().make_env("paper-easy", max_steps=40, override=True)
     try:
         _, info = env.reset(seed=5)
-        expected = 0
+        expected = last = 0
         for _ in range(40):
-            expected += overrides(info["state"])
+            last = touched_last(last, info["state"])
+            expected += overrides(info["state"], last)
             _, _, term, trunc, info = env.step(0)  # idle, unless the rule-based AI takes over
             if term or trunc:
                 break
@@ -84,7 +85,8 @@ def test_override_hands_set_pieces_and_duels_to_the_rule_based_ai():
 def test_an_override_predicate_replaces_b3_and_sees_each_state_once():
     seen = []
 
-    def every_other_step(state):
+    def every_other_step(state, last_touch):
+        assert last_touch in (0, 1, 2)
         seen.append(state)
         return len(seen) % 2 == 0
 

@@ -5,9 +5,10 @@ directly. The learner is the left team's active player; the right team is GRF's 
 scenario's difficulty, or at `difficulty` when given. Observations are the imaginary state's vector;
 `info` carries the state dict ("state"), GRF's raw observation ("raw"), at the end the "outcome" ("win",
 "draw", "loss" by the score), and with `override=True` the number of steps the rule-based AI took over
-("overridden"): appendix B.3's low-level control, see rules.overrides. `override` may also be a predicate
-over the state dict, called once per step, for a diagnostic variant of that control
-(benchmarks/override_split.py).
+("overridden"): appendix B.3's low-level control, see rules.overrides (the env tracks the side that owned
+the ball last, so a loose ball between our own touches stays the player's). `override` may also be a
+predicate over the state dict and that side, called once per step, for a diagnostic variant of that
+control (benchmarks/override_split.py).
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from envs.football.rules import RuleBasedAI, overrides
+from envs.football.rules import RuleBasedAI, overrides, touched_last
 from envs.football.state import N_ACTIONS, STATE_DIM, from_raw, to_vector
 
 SCENARIOS = ("11_vs_11_easy_stochastic", "11_vs_11_stochastic", "11_vs_11_hard_stochastic")
@@ -51,7 +52,7 @@ class GRFEnv(gymnasium.Env):
     metadata = {"render_modes": []}
 
     def __init__(self, scenario: str = "11_vs_11_stochastic", difficulty: float | None = None,
-                 max_steps: int | None = None, override: bool | Callable[[dict[str, Any]], bool] = False) -> None:
+                 max_steps: int | None = None, override: bool | Callable[[dict[str, Any], int], bool] = False) -> None:
         if scenario not in SCENARIOS:
             raise ValueError(f"unknown scenario {scenario!r}; choose one of {list(SCENARIOS)}")
         if difficulty is not None and not 0.0 <= difficulty <= 1.0:
@@ -78,12 +79,13 @@ class GRFEnv(gymnasium.Env):
         self._env = football_env.FootballEnv(self._config)
         self.action_space = spaces.Discrete(N_ACTIONS)
         self.observation_space = spaces.Box(-1.0, 1.0, shape=(STATE_DIM,), dtype=np.float32)
-        self._steps = 0
+        self._steps = self._last_touch = 0
         self._raw: dict[str, Any] | None = None
 
     def _observe(self, raw: list[dict[str, Any]]) -> tuple[np.ndarray, dict[str, Any]]:
         self._raw = raw[0]
         self._state = from_raw(self._raw)
+        self._last_touch = touched_last(self._last_touch, self._state)
         return to_vector(self._state), {"state": self._state, "raw": self._raw}
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -92,13 +94,13 @@ class GRFEnv(gymnasium.Env):
         # the engine seed and the kick-off side (GRF alternates it by episode number) both follow the seed
         self._config._values["game_engine_random_seed"] = engine_seed
         self._config._values["episode_number"] = engine_seed % 2 - 1
-        self._steps = self._overridden = 0
+        self._steps = self._overridden = self._last_touch = 0
         return self._observe(self._env.reset())
 
     def step(self, action: Any):
         if not self.action_space.contains(action):
             raise ValueError(f"action must be an integer in 0..{N_ACTIONS - 1}, got {action!r}")
-        if self.override and self._overrides(self._state):
+        if self.override and self._overrides(self._state, self._last_touch):
             action = self._rules.act_raw(self._raw, self.np_random)
             self._overridden += 1
         raw, reward, done, gf_info = self._env.step(int(action))

@@ -2,7 +2,7 @@
 matches spread over processes (each process runs its own GRF engine).
 
 With `override=True` appendix B.3's low-level control is on: the env lets the rule-based AI act whenever
-`rules.overrides(state)` holds (set pieces, and a ball not ours within one zone of the active player)."""
+`rules.overrides` holds (set pieces, and a ball not in our possession within one zone of the active player)."""
 
 from __future__ import annotations
 
@@ -38,10 +38,10 @@ def load_football_player(spec: str, **deps: Any) -> Opponent:
     return load_player(domain, spec)
 
 
-def play_one(spec: str | Opponent, level: str, seed: int, override: bool | Callable[[dict[str, Any]], bool] = False,
+def play_one(spec: str | Opponent, level: str, seed: int, override: bool | Callable[[dict[str, Any], int], bool] = False,
              max_steps: int | None = None) -> dict[str, Any]:
     """One match of player `spec` (a baseline name, a policy path or a player) at `level`; its score.
-    `override`: B.3's control on or off, or a predicate over the state in its place (see GRFEnv)."""
+    `override`: B.3's control on or off, or a predicate over the state and the side that owned the ball last in its place (see GRFEnv)."""
     from envs.football import FootballDomain
     from envs.football.rules import RuleBasedAI
 

@@ -217,13 +217,23 @@ class RandomPlayer(Opponent):
         return int(rng.integers(N_ACTIONS))
 
 
-def overrides(state: dict[str, Any]) -> bool:
+def overrides(state: dict[str, Any], last_touch: int = 0) -> bool:
     """Appendix B.3's low-level control: the rule-based AI replaces the learned action exactly when the game
-    is at a set piece (game mode not Normal), or when the ball is not ours and lies within one zone of the
-    active player (the in-zone duel that zone-level decisions cannot resolve)."""
+    is at a set piece (game mode not Normal), or when the ball is not in our possession and lies within one
+    zone of the active player (the in-zone duel that zone-level decisions cannot resolve).
+
+    The ball is in our possession while the left team owns it, and while it is loose after a left player
+    had it last (`last_touch`: the side that owned it last, 1 us, 2 them, 0 nobody yet; see `touched_last`):
+    GRF marks the ball owned by nobody between a carrier's touches and while a pass travels, and those
+    steps are the player's own play, not a duel."""
     if state["game_mode"] != "Normal":
         return True
+    ours = state["ball_ownership"] == 1 or (state["ball_ownership"] == 0 and last_touch == 1)
     me = state[f"player_{state['active_player']}"]["zone"]
     ball = state["ball_zone"]
-    return state["ball_ownership"] != 1 and max(abs(me[0] - ball[0]), abs(me[1] - ball[1])) <= 1
+    return not ours and max(abs(me[0] - ball[0]), abs(me[1] - ball[1])) <= 1
 
+
+def touched_last(last_touch: int, state: dict[str, Any]) -> int:
+    """The side that owned the ball last once `state` is seen (1 us, 2 them, 0 nobody yet)."""
+    return state["ball_ownership"] or last_touch
