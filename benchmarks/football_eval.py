@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from envs.football import LEVELS
-from envs.football.evaluate import evaluate_football
+from envs.football.evaluate import evaluate_football, stop_workers_on_sigterm
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -139,6 +139,7 @@ def main() -> None:
     parser.add_argument("--pool", action="store_true", help="with --table: pool each configuration's seeds")
     parser.add_argument("--reading", action="store_true", help="print the reader's report on the book and paraphrase")
     args = parser.parse_args()
+    stop_workers_on_sigterm()
     if args.table:
         print(pooled_table(args.table) if args.pool else table(args.table))
         return

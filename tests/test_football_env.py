@@ -2,6 +2,12 @@
 
 from __future__ import annotations
 
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
 import numpy as np
 import pytest
 from conftest import require_installed
@@ -112,3 +118,32 @@ def test_evaluate_football_reports_goal_difference_with_intervals():
     assert r.extra["goal_diff_ci_low"] <= r.extra["goal_diff"] <= r.extra["goal_diff_ci_high"]
     with pytest.raises(ValueError, match="unknown level"):
         evaluate_football("random", "paper-impossible", games=1)
+
+
+def _alive(pid: int) -> bool:
+    stat = Path(f"/proc/{pid}/stat")
+    try:
+        return stat.read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="reads a process's children from Linux /proc")
+def test_a_terminated_evaluation_ends_its_match_workers_too():
+    script = Path(__file__).parents[1] / "benchmarks" / "football_eval.py"
+    proc = subprocess.Popen([sys.executable, str(script), "--games", "4", "--levels", "paper-easy",
+                             "--players", "random"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    children = Path(f"/proc/{proc.pid}/task/{proc.pid}/children")
+    deadline, pids = time.monotonic() + 120, []
+    while time.monotonic() < deadline and len(pids) < 2 and proc.poll() is None:
+        pids = [int(p) for p in children.read_text().split()]
+        time.sleep(0.2)
+    time.sleep(3)  # the workers are into their first match
+    assert len(pids) >= 2 and all(_alive(p) for p in pids)
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=60) == 128 + signal.SIGTERM
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and any(_alive(p) for p in pids):
+        time.sleep(0.2)
+    assert not [p for p in pids if _alive(p)]  # a full match lasts far longer than this wait

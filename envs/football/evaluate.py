@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import multiprocessing
+import signal
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
@@ -20,6 +21,18 @@ from uri_core.domain import Opponent
 from uri_core.schemas import MatchResult
 
 BASELINES = ("random", "rule-based")
+
+
+def stop_workers_on_sigterm() -> None:
+    """Let SIGTERM end a match script together with its worker processes (call it from the main thread): a
+    spawned worker otherwise outlives its parent, playing its match to the end with nobody to report to."""
+
+    def stop(signum: int, frame: Any) -> None:
+        for child in multiprocessing.active_children():
+            child.terminate()
+        raise SystemExit(128 + signum)
+
+    signal.signal(signal.SIGTERM, stop)
 
 
 def load_football_player(spec: str, **deps: Any) -> Opponent:
