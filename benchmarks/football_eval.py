@@ -5,7 +5,7 @@
 Players: random, rule-based, rule-based-zones (the same rules seeing only the compact state, as a learned
 policy does), llm-agent (through the settings' model; sim/football offline) or a trained policy's path;
 `+override` after a name turns on appendix B.3's low-level control (the rule-based AI acts at set pieces and in
-duels for a ball not ours within one zone). `LABEL=SPEC` names a row ("uri=runs/.../policy_002000.pt+override").
+duels for a ball not in our possession within one zone). `LABEL=SPEC` names a row ("uri=runs/.../policy_002000.pt+override").
 
 Seeds: match g of a row plays seed `seed * 10007 + g`. The rule-based AI's thresholds were chosen (commit
 172d4a4) in matches at the paper's levels played by this script, which then had seed 0 built in (seeds 0 on);
