@@ -4,8 +4,10 @@ with every loose ball counted against us (the override of the project before sto
 took our own loose balls, between a carrier's touches and while our pass travelled).
 
 It prints one JSON line per variant: goal difference per match with its 95% interval, goals for and
-against, wins, losses and the fraction of steps the rule-based AI took, in all and by reason (set piece,
-their ball, a loose ball we touched last, one they touched last or nobody has touched yet). Seeds: match g
+against, wins, losses, the fraction of steps the rule-based AI took, in all and by reason (set piece,
+their ball, a loose ball we touched last, one they touched last or nobody has touched yet), the share of
+steps the ball was ours, and our spells of possession by who won the ball (the policy, or the rule-based
+AI acting for it): how many per match, how long, and what share ended in a goal for us. Seeds: match g
 plays `first + g`; the README's split uses --first 91001, a range the evaluation table
 (`football_eval.py --seed 7`: 70,049 on) never plays.
 
@@ -32,21 +34,38 @@ WHY = ("set_piece", "theirs", "loose_we_touched_last", "loose_they_touched_last"
 
 class Variant:
     """The override predicate of one variant for one match (GRFEnv calls it once per step with the side
-    that owned the ball last: 1 us, 2 them, 0 nobody yet); it counts the steps it hands over, by reason."""
+    that owned the ball last: 1 us, 2 them, 0 nobody yet). It counts the steps it hands over, by reason, and
+    our spells of possession (a loose ball we had last stays ours), each by who won the ball: the rule-based
+    AI if it acted on the step before the spell began, else the policy."""
 
     def __init__(self, name: str) -> None:
         self.name = name
         self.why = dict.fromkeys(WHY, 0)
+        self.spells: list[dict[str, Any]] = []
+        self._fired = False
 
     def __call__(self, state: dict[str, Any], last_touch: int) -> bool:
         from envs.football.rules import overrides
 
-        if self.name == "off":
-            return False
-        fired = overrides(state, last_touch if self.name == "b3" else 0)
+        self._follow_possession(state, last_touch)
+        fired = self.name != "off" and overrides(state, last_touch if self.name == "b3" else 0)
         if fired:
             self.why[self.reason(state, last_touch)] += 1
+        self._fired = fired
         return fired
+
+    def _follow_possession(self, state: dict[str, Any], last_touch: int) -> None:
+        ours = state["ball_ownership"] == 1 or (state["ball_ownership"] == 0 and last_touch == 1)
+        spell = self.spells[-1] if self.spells and self.spells[-1]["open"] else None
+        if ours and spell is None:
+            self.spells.append({"open": True, "won_by": "rule-based" if self._fired else "policy", "steps": 0,
+                                "goals_at_start": state["score"][0], "scored": False})
+        elif not ours and spell is not None:
+            spell["open"] = False
+        if ours:
+            spell = self.spells[-1]
+            spell["steps"] += 1
+            spell["scored"] = state["score"][0] > spell["goals_at_start"]
 
     @staticmethod
     def reason(state: dict[str, Any], last_touch: int) -> str:
@@ -64,8 +83,13 @@ def match(args: tuple[str, str, int, str]) -> dict[str, Any]:
     variant = Variant(name)
     score = play_one(spec, level, seed, override=variant)
     steps = max(score["steps"], 1)
+    spells = {who: [s for s in variant.spells if s["won_by"] == who] for who in ("policy", "rule-based")}
     return {"left": score["left"], "right": score["right"], "taken": score["overridden"],
-            **{k: v / steps for k, v in variant.why.items()}}
+            **{k: v / steps for k, v in variant.why.items()},
+            "possession": sum(s["steps"] for s in variant.spells) / steps,
+            **{f"spells_{who}": len(v) for who, v in spells.items()},
+            **{f"spell_steps_{who}": sum(s["steps"] for s in v) for who, v in spells.items()},
+            **{f"spells_scored_{who}": sum(s["scored"] for s in v) for who, v in spells.items()}}
 
 
 def main() -> None:
@@ -92,7 +116,18 @@ def main() -> None:
                 "goals_against": round(float(np.mean([r["right"] for r in rows])), 3),
                 "wins": int((gd > 0).sum()), "losses": int((gd < 0).sum()),
                 "rule_based_share": round(float(np.mean([r["taken"] for r in rows])), 3),
-                "share_by_reason": {k: round(float(np.mean([r[k] for r in rows])), 3) for k in WHY}}), flush=True)
+                "share_by_reason": {k: round(float(np.mean([r[k] for r in rows])), 3) for k in WHY},
+                "possession_share": round(float(np.mean([r["possession"] for r in rows])), 3),
+                "spells": {who: _spells(rows, who) for who in ("policy", "rule-based")}}), flush=True)
+
+
+def _spells(rows: list[dict[str, Any]], who: str) -> dict[str, float]:
+    """Our spells of possession begun by `who` winning the ball: per match, mean length in steps, and the
+    share that ended with a goal for us."""
+    n = sum(r[f"spells_{who}"] for r in rows)
+    return {"per_match": round(n / len(rows), 1),
+            "mean_steps": round(sum(r[f"spell_steps_{who}"] for r in rows) / max(n, 1), 1),
+            "scored": round(sum(r[f"spells_scored_{who}"] for r in rows) / max(n, 1), 4)}
 
 
 if __name__ == "__main__":
