@@ -243,6 +243,28 @@ def test_the_side_that_had_the_ball_last_survives_a_loose_ball():
     assert seen == [0, 1, 1, 1, 2, 2, 1]
 
 
+def test_override_split_credits_each_spell_of_possession_to_who_won_the_ball():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).parents[1] / "benchmarks" / "override_split.py"
+    spec = importlib.util.spec_from_file_location("override_split", path)
+    split = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(split)
+    variant, last = split.Variant("b3"), 0
+    # theirs in his zone (the rule-based AI duels), ours for three steps with a loose touch between, theirs
+    # far away (the policy acts), ours again with a goal scored, theirs again
+    for own, ball, goals in [(2, (10, 6), 0), (1, (10, 6), 0), (0, (11, 6), 0), (1, (12, 6), 0),
+                             (2, (16, 6), 0), (1, (15, 6), 0), (1, (19, 6), 1), (2, (10, 6), 1)]:
+        st = _zone_state((10, 6), ball, own)
+        st["score"] = [goals, 0]
+        last = touched_last(last, st)
+        variant(st, last)
+    assert [(s["won_by"], s["steps"], s["scored"]) for s in variant.spells] == [
+        ("rule-based", 3, False), ("policy", 2, True)]
+    assert variant.why["theirs"] == 2
+
+
 def _carrier_at(x: float, y: float, opponent: tuple[float, float] | None = None) -> dict:
     """Player 9 of the left team owns the ball at (x, y); right player 5 stands at `opponent` if given."""
     left = raw_obs()["left_team"][:9].tolist() + [[x, y], [-0.6, 0.3]]
