@@ -54,7 +54,8 @@ def load_football_player(spec: str, **deps: Any) -> Opponent:
 def play_one(spec: str | Opponent, level: str, seed: int, override: bool | Callable[[dict[str, Any], int], bool] = False,
              max_steps: int | None = None) -> dict[str, Any]:
     """One match of player `spec` (a baseline name, a policy path or a player) at `level`; its score.
-    `override`: B.3's control on or off, or a predicate over the state and the side that owned the ball last in its place (see GRFEnv)."""
+    `override`: B.3's control on or off, or in its place a predicate over the state and the side that owned
+    the ball last (see GRFEnv)."""
     from envs.football import FootballDomain
     from envs.football.rules import RuleBasedAI
 
