@@ -55,7 +55,9 @@ class Variant:
         return fired
 
     def _follow_possession(self, state: dict[str, Any], last_touch: int) -> None:
-        ours = state["ball_ownership"] == 1 or (state["ball_ownership"] == 0 and last_touch == 1)
+        from envs.football.rules import in_our_possession
+
+        ours = in_our_possession(state, last_touch)
         spell = self.spells[-1] if self.spells and self.spells[-1]["open"] else None
         if ours and spell is None:
             self.spells.append({"open": True, "won_by": "rule-based" if self._fired else "policy", "steps": 0,

@@ -228,10 +228,14 @@ def overrides(state: dict[str, Any], last_touch: int = 0) -> bool:
     steps are the player's own play, not a duel."""
     if state["game_mode"] != "Normal":
         return True
-    ours = state["ball_ownership"] == 1 or (state["ball_ownership"] == 0 and last_touch == 1)
     me = state[f"player_{state['active_player']}"]["zone"]
     ball = state["ball_zone"]
-    return not ours and max(abs(me[0] - ball[0]), abs(me[1] - ball[1])) <= 1
+    return not in_our_possession(state, last_touch) and max(abs(me[0] - ball[0]), abs(me[1] - ball[1])) <= 1
+
+
+def in_our_possession(state: dict[str, Any], last_touch: int) -> bool:
+    """A left player owns the ball, or it is loose and a left player had it last."""
+    return state["ball_ownership"] == 1 or (state["ball_ownership"] == 0 and last_touch == 1)
 
 
 def touched_last(last_touch: int, state: dict[str, Any]) -> int:
