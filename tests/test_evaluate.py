@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import load_benchmark
 from typer.testing import CliRunner
 
 from envs.tictactoe import MinimaxPlayer, RandomPlayer
@@ -16,7 +16,6 @@ from uri_core.evaluate import PolicyPlayer, evaluate, exact_match, load_player, 
 from uri_core.settings import Settings
 
 D = load_domain("tictactoe")
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_wilson_known_values():
@@ -118,12 +117,9 @@ def test_cli_book_writes_a_tutorial(tmp_path, monkeypatch):
 
 
 def test_pooling_seeds_gives_the_interval_of_all_their_matches_together():
-    import importlib.util
     import math
 
-    spec = importlib.util.spec_from_file_location("football_eval", ROOT / "benchmarks" / "football_eval.py")
-    fe = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(fe)
+    fe = load_benchmark("football_eval")
 
     def row(diffs):
         n, mean = len(diffs), sum(diffs) / len(diffs)

@@ -9,6 +9,7 @@ import re
 
 import numpy as np
 import pytest
+from conftest import load_benchmark
 
 from envs.football import FootballDomain
 from envs.football import state as S
@@ -244,14 +245,7 @@ def test_the_side_that_had_the_ball_last_survives_a_loose_ball():
 
 
 def test_override_split_credits_each_spell_of_possession_to_who_won_the_ball():
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).parents[1] / "benchmarks" / "override_split.py"
-    spec = importlib.util.spec_from_file_location("override_split", path)
-    split = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(split)
-    variant, last = split.Variant("b3"), 0
+    variant, last = load_benchmark("override_split").Variant("b3"), 0
     # theirs in his zone (the rule-based AI duels), ours for three steps with a loose touch between, theirs
     # far away (the policy acts), ours again with a goal scored, theirs again
     for own, ball, goals in [(2, (10, 6), 0), (1, (10, 6), 0), (0, (11, 6), 0), (1, (12, 6), 0),
