@@ -13,10 +13,11 @@ the README's earlier table used --seed 1 (10,007 on). The README's table from th
 (seeds 70,049 to 70,068 for 20 matches), which no earlier run used, so no evaluated match is one the thresholds
 were tuned on. They were not retuned.
 
-`--out FILE` appends one JSON line per cell as it finishes (a long run keeps what it has); `--table FILE`
-prints the markdown table of such a file; with `--pool` it pools the rows of one configuration trained with
-several seeds, named `LABEL-s1`, `LABEL-s2` ... beside `LABEL` (before any `+override`): the goal difference
-over all their matches with its 95% interval, and each seed's mean. `--reading` prints the simulated reader's
+`--out FILE` appends one JSON line per cell as it finishes (a long run keeps what it has), with the commit
+that played it and each match's seed and score; `--table FILE ...` prints the markdown table of such files;
+with `--pool` it pools the rows of one configuration trained with several seeds, named `LABEL-s1`,
+`LABEL-s2` ... beside `LABEL` (before any `+override`): the goal difference over all their matches with its
+95% interval, and each seed's mean. benchmarks/results/ keeps the rows behind the README's tables. `--reading` prints the simulated reader's
 report on the shipped book and on the paraphrase and contrarian books of envs/football/ablation/.
 
 Usage: python benchmarks/football_eval.py [--games N] [--max-steps S] [--players random rule-based ...]
@@ -28,13 +29,14 @@ import argparse
 import json
 import math
 import re
+import subprocess
 import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
 from envs.football import LEVELS
-from envs.football.evaluate import evaluate_football, stop_workers_on_sigterm
+from envs.football.evaluate import evaluate_football
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -67,9 +69,13 @@ def reading() -> None:
               f"statements per kind {report['statements']}; pieces (one per paragraph and kind) {pieces}")
 
 
-def table(path: Path) -> str:
-    """A markdown table of the rows in a --out file: one line per player, one cell per level."""
-    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+def read_rows(paths: list[Path]) -> list[dict[str, Any]]:
+    return [json.loads(line) for path in paths for line in path.read_text().splitlines() if line.strip()]
+
+
+def table(paths: list[Path]) -> str:
+    """A markdown table of the rows in --out files: one line per player, one cell per level."""
+    rows = read_rows(paths)
     players = list(dict.fromkeys(r["player"] for r in rows))
     levels = [lv for lv in LEVELS if any(r["level"] == lv for r in rows)]
     out = ["| player | " + " | ".join(levels) + " |", "|---|" + "---|" * len(levels)]
@@ -83,6 +89,16 @@ def table(path: Path) -> str:
                          f"{r['goal_diff_ci'][1]:+.2f}], n={r['games']}")
         out.append(f"| {player} | " + " | ".join(cells) + " |")
     return "\n".join(out)
+
+
+def commit() -> str | None:
+    """The checkout's commit, with '+dirty' when tracked files differ from it: what played a row."""
+    def git(*args: str) -> str:
+        return subprocess.run(["git", "-C", str(ROOT), *args], capture_output=True, text=True, check=True).stdout
+    try:
+        return git("rev-parse", "--short", "HEAD").strip() + ("+dirty" if git("status", "--porcelain", "-uno") else "")
+    except (OSError, subprocess.CalledProcessError):
+        return None
 
 
 Z95 = 1.959963984540054
@@ -104,9 +120,9 @@ def pooled(rows: list[dict[str, Any]]) -> dict[str, Any]:
             "losses": sum(r["losses"] for r in rows)}
 
 
-def pooled_table(path: Path) -> str:
-    """A markdown table of the --out file's configurations, each pooled over its training seeds."""
-    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+def pooled_table(paths: list[Path]) -> str:
+    """A markdown table of the --out files' configurations, each pooled over its training seeds."""
+    rows = read_rows(paths)
     groups = list(dict.fromkeys(_SEED_TAG.sub("", r["player"]) for r in rows))
     levels = [lv for lv in LEVELS if any(r["level"] == lv for r in rows)]
     out = ["| configuration | training runs | " + " | ".join(levels) + " |", "|---|---|" + "---|" * len(levels)]
@@ -135,11 +151,10 @@ def main() -> None:
     parser.add_argument("--max-steps", type=int, default=None, help="shorter matches (default: the full 3000)")
     parser.add_argument("--seed", type=int, default=7)
     parser.add_argument("--out", type=Path, default=None, help="append one JSON line per cell to this file")
-    parser.add_argument("--table", type=Path, default=None, help="print the markdown table of an --out file")
+    parser.add_argument("--table", type=Path, nargs="+", default=None, help="print the markdown table of --out files")
     parser.add_argument("--pool", action="store_true", help="with --table: pool each configuration's seeds")
     parser.add_argument("--reading", action="store_true", help="print the reader's report on the book and paraphrase")
     args = parser.parse_args()
-    stop_workers_on_sigterm()
     if args.table:
         print(pooled_table(args.table) if args.pool else table(args.table))
         return
@@ -152,6 +167,7 @@ def main() -> None:
     print(f"{'player':<34}{'level':<14}{'games':>6}{'win':>6}{'win 95% CI':>15}{'draw':>6}{'loss':>6}"
           f"{'GD/match':>9}{'GD 95% CI':>17}{'overr.':>7}{'wall s':>7}")
     rows: dict[str, list[float]] = {}
+    code = commit()
     with tempfile.TemporaryDirectory() as workspace:
         for entry in args.players:
             label, _, spec = entry.rpartition("=")
@@ -173,13 +189,14 @@ def main() -> None:
                     n = r.games
                     with args.out.open("a") as f:
                         f.write(json.dumps({
-                            "player": label, "spec": spec, "level": level, "games": n, "seed": args.seed,
+                            "player": label, "spec": spec, "level": level, "games": n, "seed": args.seed, "commit": code,
                             "max_steps": args.max_steps, "win": r.win, "draw": r.draw, "loss": r.loss,
                             "wins": round(r.win * n), "draws": round(r.draw * n), "losses": round(r.loss * n),
                             "win_ci": list(r.win_ci), "net": r.net, "net_ci": list(r.net_ci),
                             "goal_diff": e["goal_diff"], "goal_diff_ci": [e["goal_diff_ci_low"], e["goal_diff_ci_high"]],
                             "goals_for": e["goals_for"], "goals_against": e["goals_against"],
-                            "overridden_fraction": e["overridden_fraction"], "wall_s": e["wall_s"]}) + "\n")
+                            "overridden_fraction": e["overridden_fraction"], "wall_s": e["wall_s"],
+                            "matches": [list(m) for m in r.scores]}) + "\n")
     print("mean win rate over the three levels of each set:")
     for key, wins in rows.items():
         print(f"  {key:<40}{sum(wins) / len(wins):.3f}")

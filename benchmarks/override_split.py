@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from envs.football.evaluate import stop_workers_on_sigterm
+from envs.football.evaluate import workers_end_with_sigterm
 from uri_core.evaluate import Z95
 
 VARIANTS = ("off", "b3", "loose-theirs")
@@ -103,8 +103,8 @@ def main() -> None:
     parser.add_argument("--variants", nargs="+", choices=VARIANTS, default=list(VARIANTS))
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
-    stop_workers_on_sigterm()
-    with ProcessPoolExecutor(args.workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+    with workers_end_with_sigterm(), ProcessPoolExecutor(args.workers,
+                                                         mp_context=multiprocessing.get_context("spawn")) as pool:
         for variant in args.variants:
             jobs = [(args.policy, args.level, args.first + g, variant) for g in range(args.games)]
             rows = list(pool.map(match, jobs))

@@ -116,6 +116,8 @@ def test_evaluate_football_reports_goal_difference_with_intervals():
     assert r.games == 2 and r.win + r.draw + r.loss == pytest.approx(1.0)
     assert r.extra["steps_per_match"] == 30 and r.win_ci[0] <= r.win <= r.win_ci[1]
     assert r.extra["goal_diff_ci_low"] <= r.extra["goal_diff"] <= r.extra["goal_diff_ci_high"]
+    assert [seed for seed, _, _ in r.scores] == [0, 1]  # each match's own score, for pooling and re-analysis
+    assert sum(ours - theirs for _, ours, theirs in r.scores) / 2 == pytest.approx(r.extra["goal_diff"])
     with pytest.raises(ValueError, match="unknown level"):
         evaluate_football("random", "paper-impossible", games=1)
 
@@ -130,10 +132,13 @@ def _alive(pid: int) -> bool:
 
 @pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="reads a process's children from Linux /proc")
-def test_a_terminated_evaluation_ends_its_match_workers_too():
-    script = Path(__file__).parents[1] / "benchmarks" / "football_eval.py"
-    proc = subprocess.Popen([sys.executable, str(script), "--games", "4", "--levels", "paper-easy",
-                             "--players", "random"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+@pytest.mark.parametrize("command", [
+    [str(Path(__file__).parents[1] / "benchmarks" / "football_eval.py"), "--games", "4", "--levels", "paper-easy",
+     "--players", "random"],
+    ["-m", "flows.cli", "evaluate", "football", "--policy", "random", "--level", "paper-easy", "--games", "4"],
+], ids=["football_eval", "uri-evaluate"])
+def test_a_terminated_evaluation_ends_its_match_workers_too(command):
+    proc = subprocess.Popen([sys.executable, *command], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     children = Path(f"/proc/{proc.pid}/task/{proc.pid}/children")
     deadline, pids = time.monotonic() + 120, []
     while time.monotonic() < deadline and len(pids) < 2 and proc.poll() is None:

@@ -154,6 +154,7 @@ class MatchResult(Record):
     win_ci: tuple[float, float] | None = None
     net_ci: tuple[float, float] | None = None
     extra: dict[str, float] = Field(default_factory=dict)
+    scores: list[tuple[int, int, int]] = Field(default_factory=list)  # (seed, ours, theirs) per match played
 
 
 class BookAnswer(Record):

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 import multiprocessing
 import signal
+import threading
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
@@ -23,16 +24,25 @@ from uri_core.schemas import MatchResult
 BASELINES = ("random", "rule-based")
 
 
-def stop_workers_on_sigterm() -> None:
-    """Let SIGTERM end a match script together with its worker processes (call it from the main thread): a
-    spawned worker otherwise outlives its parent, playing its match to the end with nobody to report to."""
+@contextmanager
+def workers_end_with_sigterm() -> Iterator[None]:
+    """While match workers run, SIGTERM ends them with this process (exit 143): a spawned worker otherwise
+    outlives its parent, playing its match to the end with nobody to report to. Python lets only the main
+    thread set a handler, so elsewhere (a Prefect task's thread) this does nothing."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
 
     def stop(signum: int, frame: Any) -> None:
         for child in multiprocessing.active_children():
             child.terminate()
         raise SystemExit(128 + signum)
 
-    signal.signal(signal.SIGTERM, stop)
+    previous = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
 
 
 def load_football_player(spec: str, **deps: Any) -> Opponent:
@@ -126,8 +136,8 @@ def evaluate_football(policy: str, level: str, games: int, seed: int = 0, worker
             results = [_run(j) for j in jobs]
         else:
             # spawn: a forked child would inherit the parent's LanceDB and torch threads mid-flight
-            with ProcessPoolExecutor(max_workers=min(workers, games),
-                                     mp_context=multiprocessing.get_context("spawn")) as pool:
+            with workers_end_with_sigterm(), ProcessPoolExecutor(
+                    max_workers=min(workers, games), mp_context=multiprocessing.get_context("spawn")) as pool:
                 results = list(pool.map(_run, jobs))
     wall = time.perf_counter() - start
     diffs = np.array([r["left"] - r["right"] for r in results], dtype=float)
@@ -144,4 +154,5 @@ def evaluate_football(policy: str, level: str, games: int, seed: int = 0, worker
                               "goals_against": float(np.mean([r["right"] for r in results])),
                               "steps_per_match": float(np.mean([r["steps"] for r in results])),
                               "overridden_fraction": float(np.mean([r["overridden"] for r in results])),
-                              "wall_s": wall})
+                              "wall_s": wall},
+                       scores=[(r["seed"], r["left"], r["right"]) for r in results])
