@@ -135,3 +135,15 @@ def test_pooling_seeds_gives_the_interval_of_all_their_matches_together():
     assert (got["games"], got["wins"], got["losses"]) == (11, 4, 4)
     assert got["seeds"] == pytest.approx([row(one)["goal_diff"], row(two)["goal_diff"]])
     assert fe._SEED_TAG.sub("", "uri-s2+override") == "uri+override" and fe._SEED_TAG.sub("", "uri-s12") == "uri"
+
+
+def test_the_pooled_table_reads_every_file_it_is_given(tmp_path):
+    fe = load_benchmark("football_eval")
+    row = {"level": "paper-easy", "games": 2, "goal_diff": -0.5, "goal_diff_ci": [-1.5, 0.5], "wins": 0,
+           "draws": 1, "losses": 1}
+    (tmp_path / "a.jsonl").write_text(json.dumps(row | {"player": "uri+override"}) + "\n")
+    (tmp_path / "b.jsonl").write_text(json.dumps(row | {"player": "uri-s1+override", "goal_diff": 0.5,
+                                                        "goal_diff_ci": [-0.5, 1.5]}) + "\n\n")
+    table = fe.pooled_table([tmp_path / "a.jsonl", tmp_path / "b.jsonl"])
+    line = next(line for line in table.splitlines() if line.startswith("| uri+override |"))
+    assert "| 2 |" in line and "GD +0.00" in line and "n=4" in line and "per seed -0.50 / +0.50" in line
