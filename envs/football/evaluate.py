@@ -28,7 +28,7 @@ BASELINES = ("random", "rule-based")
 def workers_end_with_sigterm() -> Iterator[None]:
     """While match workers run, SIGTERM ends them with this process (exit 143): a spawned worker otherwise
     outlives its parent, playing its match to the end with nobody to report to. Python lets only the main
-    thread set a handler, so elsewhere (a Prefect task's thread) this does nothing."""
+    thread set a handler, so in any other thread this does nothing."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
