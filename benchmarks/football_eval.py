@@ -91,12 +91,15 @@ def table(paths: list[Path]) -> str:
     return "\n".join(out)
 
 
+CODE = ("uri_core", "envs", "flows", "benchmarks/*.py", "pyproject.toml", "constraints.txt")
+
+
 def commit() -> str | None:
-    """The checkout's commit, with '+dirty' when tracked files differ from it: what played a row."""
+    """The checkout's commit, with '+dirty' when its code differs from it: what played a row."""
     def git(*args: str) -> str:
         return subprocess.run(["git", "-C", str(ROOT), *args], capture_output=True, text=True, check=True).stdout
     try:
-        return git("rev-parse", "--short", "HEAD").strip() + ("+dirty" if git("status", "--porcelain", "-uno") else "")
+        return git("rev-parse", "--short", "HEAD").strip() + ("+dirty" if git("status", "--porcelain", "-uno", "--", *CODE) else "")
     except (OSError, subprocess.CalledProcessError):
         return None
 
