@@ -17,8 +17,9 @@ were tuned on. They were not retuned.
 that played it and each match's seed and score; `--table FILE ...` prints the markdown table of such files;
 with `--pool` it pools the rows of one configuration trained with several seeds, named `LABEL-s1`,
 `LABEL-s2` ... beside `LABEL` (before any `+override`): the goal difference over all their matches with its
-95% interval, and each seed's mean. benchmarks/results/ keeps the rows behind the README's tables. `--reading` prints the simulated reader's
-report on the shipped book and on the paraphrase and contrarian books of envs/football/ablation/.
+95% interval, and each seed's mean. benchmarks/results/ keeps the rows behind the README's tables.
+`--reading` prints the simulated reader's report on the shipped book and on the paraphrase and contrarian
+books of envs/football/ablation/.
 
 Usage: python benchmarks/football_eval.py [--games N] [--max-steps S] [--players random rule-based ...]
 """
@@ -99,7 +100,8 @@ def commit() -> str | None:
     def git(*args: str) -> str:
         return subprocess.run(["git", "-C", str(ROOT), *args], capture_output=True, text=True, check=True).stdout
     try:
-        return git("rev-parse", "--short", "HEAD").strip() + ("+dirty" if git("status", "--porcelain", "-uno", "--", *CODE) else "")
+        dirty = bool(git("status", "--porcelain", "-uno", "--", *CODE))
+        return git("rev-parse", "--short", "HEAD").strip() + ("+dirty" if dirty else "")
     except (OSError, subprocess.CalledProcessError):
         return None
 
@@ -192,8 +194,8 @@ def main() -> None:
                     n = r.games
                     with args.out.open("a") as f:
                         f.write(json.dumps({
-                            "player": label, "spec": spec, "level": level, "games": n, "seed": args.seed, "commit": code,
-                            "max_steps": args.max_steps, "win": r.win, "draw": r.draw, "loss": r.loss,
+                            "player": label, "spec": spec, "level": level, "games": n, "seed": args.seed,
+                            "commit": code, "max_steps": args.max_steps, "win": r.win, "draw": r.draw, "loss": r.loss,
                             "wins": round(r.win * n), "draws": round(r.draw * n), "losses": round(r.loss * n),
                             "win_ci": list(r.win_ci), "net": r.net, "net_ci": list(r.net_ci),
                             "goal_diff": e["goal_diff"], "goal_diff_ci": [e["goal_diff_ci_low"], e["goal_diff_ci_high"]],
