@@ -17,7 +17,8 @@ were tuned on. They were not retuned.
 that played it and each match's seed and score; `--table FILE ...` prints the markdown table of such files;
 with `--pool` it pools the rows of one configuration trained with several seeds, named `LABEL-s1`,
 `LABEL-s2` ... beside `LABEL` (before any `+override`): the goal difference over all their matches with its
-95% interval, and each seed's mean. benchmarks/results/ keeps the rows behind the README's tables.
+95% interval, and each seed's mean; with `--kickoff`, by who kicked off (rows that kept their matches).
+benchmarks/results/ keeps the rows behind the README's tables.
 `--reading` prints the simulated reader's report on the shipped book and on the paraphrase and contrarian
 books of envs/football/ablation/.
 
@@ -147,6 +148,38 @@ def pooled_table(paths: list[Path]) -> str:
     return "\n".join(out)
 
 
+def kickoff_table(paths: list[Path]) -> str:
+    """For each configuration (pooled over training seeds and levels) of rows that kept their matches: the
+    goal difference per match when we kicked off and when the built-in AI did, and the difference between
+    the two with its 95% interval (Welch)."""
+    from envs.football.env import we_kick_off
+
+    rows = [r for r in read_rows(paths) if r.get("matches")]
+    out = ["| configuration | levels | we kick off | they kick off | difference |", "|---|---|---|---|---|"]
+    for group in dict.fromkeys(_SEED_TAG.sub("", r["player"]) for r in rows):
+        members = [r for r in rows if _SEED_TAG.sub("", r["player"]) == group]
+        split: dict[bool, list[int]] = {True: [], False: []}
+        for r in members:
+            for seed, ours, theirs in r["matches"]:
+                split[we_kick_off(seed)].append(ours - theirs)
+        we, they = split[True], split[False]
+        cells = [f"GD {sum(v) / len(v):+.2f}, n={len(v)}" if v else "-" for v in (we, they)]
+        if len(we) > 1 and len(they) > 1:
+            diff = sum(we) / len(we) - sum(they) / len(they)
+            half = Z95 * math.sqrt(_var(we) / len(we) + _var(they) / len(they))
+            cells.append(f"{diff:+.2f} [{diff - half:+.2f}, {diff + half:+.2f}]")
+        else:
+            cells.append("-")
+        levels = ", ".join(dict.fromkeys(r["level"] for r in members))
+        out.append(f"| {group} | {levels} | " + " | ".join(cells) + " |")
+    return "\n".join(out)
+
+
+def _var(values: list[int]) -> float:
+    mean = sum(values) / len(values)
+    return sum((v - mean) ** 2 for v in values) / (len(values) - 1)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--games", type=int, default=20)
@@ -158,10 +191,13 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=None, help="append one JSON line per cell to this file")
     parser.add_argument("--table", type=Path, nargs="+", default=None, help="print the markdown table of --out files")
     parser.add_argument("--pool", action="store_true", help="with --table: pool each configuration's seeds")
+    parser.add_argument("--kickoff", action="store_true",
+                        help="with --table: each configuration's goal difference by who kicked off")
     parser.add_argument("--reading", action="store_true", help="print the reader's report on the book and paraphrase")
     args = parser.parse_args()
     if args.table:
-        print(pooled_table(args.table) if args.pool else table(args.table))
+        print(kickoff_table(args.table) if args.kickoff else pooled_table(args.table) if args.pool
+              else table(args.table))
         return
     if args.reading:
         reading()

@@ -58,6 +58,17 @@ def test_seeding_makes_a_match_reproducible(env):
     assert run(11) == run(11)
 
 
+def test_the_match_seed_says_who_kicks_off(env):
+    from envs.football.env import we_kick_off
+
+    seeds = range(70049, 70069)
+    assert 0 < sum(map(we_kick_off, seeds)) < len(seeds)  # both sides kick off some matches
+    for seed in (next(s for s in seeds if we_kick_off(s)), next(s for s in seeds if not we_kick_off(s))):
+        _, info = env.reset(seed=seed)
+        ours, theirs = (min(abs(x) + abs(y) for x, y in info["raw"][team]) for team in ("left_team", "right_team"))
+        assert (ours < theirs) == we_kick_off(seed), seed  # the kicking team stands at the centre spot
+
+
 def test_custom_difficulty_reaches_the_engine():
     env = FootballDomain().make_env("paper-hard", max_steps=5)
     try:

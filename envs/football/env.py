@@ -21,6 +21,7 @@ from typing import Any
 import gymnasium
 import numpy as np
 from gymnasium import spaces
+from gymnasium.utils import seeding
 
 from envs.football.rules import RuleBasedAI, overrides, touched_last
 from envs.football.state import N_ACTIONS, STATE_DIM, from_raw, to_vector
@@ -90,8 +91,9 @@ class GRFEnv(gymnasium.Env):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        engine_seed = int(self.np_random.integers(0, 2**31 - 1))
-        # the engine seed and the kick-off side (GRF alternates it by episode number) both follow the seed
+        engine_seed = _engine_seed(self.np_random)
+        # the engine seed and the kick-off side (GRF alternates it by episode number) both follow the seed;
+        # GRF adds one to the episode number before it builds the scenario
         self._config._values["game_engine_random_seed"] = engine_seed
         self._config._values["episode_number"] = engine_seed % 2 - 1
         self._steps = self._overridden = self._last_touch = 0
@@ -119,6 +121,17 @@ class GRFEnv(gymnasium.Env):
         if getattr(self, "_env", None) is not None:
             self._env.close()
             self._env = None
+
+
+def _engine_seed(rng: np.random.Generator) -> int:
+    return int(rng.integers(0, 2**31 - 1))
+
+
+def we_kick_off(seed: int) -> bool:
+    """Whether the left team (ours) kicks off a match reset with `seed`: GRF's 11 vs 11 scenarios give the
+    kick-off to the left team in even episodes, and reset numbers the episode by the engine seed's parity."""
+    rng, _ = seeding.np_random(seed)
+    return _engine_seed(rng) % 2 == 0
 
 
 def register() -> None:
