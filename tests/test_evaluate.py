@@ -147,3 +147,19 @@ def test_the_pooled_table_reads_every_file_it_is_given(tmp_path):
     table = fe.pooled_table([tmp_path / "a.jsonl", tmp_path / "b.jsonl"])
     line = next(line for line in table.splitlines() if line.startswith("| uri+override |"))
     assert "| 2 |" in line and "GD +0.00" in line and "n=4" in line and "per seed -0.50 / +0.50" in line
+
+
+def test_the_kickoff_table_splits_kept_matches_by_who_kicked_off(tmp_path):
+    from envs.football.env import we_kick_off
+
+    fe = load_benchmark("football_eval")
+    ours = [s for s in range(70049, 70069) if we_kick_off(s)][:2]
+    theirs = [s for s in range(70049, 70069) if not we_kick_off(s)][:2]
+    matches = [[ours[0], 2, 0], [ours[1], 1, 0], [theirs[0], 0, 1], [theirs[1], 0, 3]]
+    rows = [{"player": "uri-s1+override", "level": "paper-easy", "matches": matches[:2] + matches[2:3]},
+            {"player": "uri-s2+override", "level": "paper-hard", "matches": matches[3:]},
+            {"player": "random", "level": "paper-easy", "games": 20}]  # kept no matches: not in the table
+    (tmp_path / "rows.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    lines = fe.kickoff_table([tmp_path / "rows.jsonl"]).splitlines()
+    assert len(lines) == 3 and lines[2].startswith("| uri+override | paper-easy, paper-hard |")
+    assert "GD +1.50, n=2 | GD -2.00, n=2 | +3.50 [" in lines[2]
