@@ -149,15 +149,19 @@ def pooled_table(paths: list[Path]) -> str:
 
 
 def kickoff_table(paths: list[Path]) -> str:
-    """For each configuration (pooled over training seeds and levels) of rows that kept their matches: the
-    goal difference per match when we kicked off and when the built-in AI did, and the difference between
-    the two with its 95% interval (Welch)."""
+    """For each configuration of rows that kept their matches, pooled over its training seeds and over the
+    paper's levels or the stock ones: the goal difference per match when we kicked off and when the built-in
+    AI did, and the difference between the two with its 95% interval (Welch)."""
     from envs.football.env import we_kick_off
 
     rows = [r for r in read_rows(paths) if r.get("matches")]
+
+    def key(r: dict[str, Any]) -> tuple[str, str]:
+        return _SEED_TAG.sub("", r["player"]), r["level"].split("-")[0]
+
     out = ["| configuration | levels | we kick off | they kick off | difference |", "|---|---|---|---|---|"]
-    for group in dict.fromkeys(_SEED_TAG.sub("", r["player"]) for r in rows):
-        members = [r for r in rows if _SEED_TAG.sub("", r["player"]) == group]
+    for group, family in dict.fromkeys(key(r) for r in rows):
+        members = [r for r in rows if key(r) == (group, family)]
         split: dict[bool, list[int]] = {True: [], False: []}
         for r in members:
             for seed, ours, theirs in r["matches"]:
