@@ -37,8 +37,11 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from envs.football import LEVELS
 from envs.football.evaluate import evaluate_football
+from uri_core.evaluate import Z95
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -107,7 +110,6 @@ def commit() -> str | None:
         return None
 
 
-Z95 = 1.959963984540054
 _SEED_TAG = re.compile(r"-s\d+(?=\+|$)")
 
 
@@ -166,22 +168,17 @@ def kickoff_table(paths: list[Path]) -> str:
         for r in members:
             for seed, ours, theirs in r["matches"]:
                 split[we_kick_off(seed)].append(ours - theirs)
-        we, they = split[True], split[False]
-        cells = [f"GD {sum(v) / len(v):+.2f}, n={len(v)}" if v else "-" for v in (we, they)]
+        we, they = np.array(split[True], dtype=float), np.array(split[False], dtype=float)
+        cells = [f"GD {v.mean():+.2f}, n={len(v)}" if len(v) else "-" for v in (we, they)]
         if len(we) > 1 and len(they) > 1:
-            diff = sum(we) / len(we) - sum(they) / len(they)
-            half = Z95 * math.sqrt(_var(we) / len(we) + _var(they) / len(they))
+            diff = we.mean() - they.mean()
+            half = Z95 * math.sqrt(we.var(ddof=1) / len(we) + they.var(ddof=1) / len(they))
             cells.append(f"{diff:+.2f} [{diff - half:+.2f}, {diff + half:+.2f}]")
         else:
             cells.append("-")
         levels = ", ".join(dict.fromkeys(r["level"] for r in members))
         out.append(f"| {group} | {levels} | " + " | ".join(cells) + " |")
     return "\n".join(out)
-
-
-def _var(values: list[int]) -> float:
-    mean = sum(values) / len(values)
-    return sum((v - mean) ** 2 for v in values) / (len(values) - 1)
 
 
 def main() -> None:
