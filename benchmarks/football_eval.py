@@ -16,8 +16,10 @@ were tuned on. They were not retuned.
 `--out FILE` appends one JSON line per cell as it finishes (a long run keeps what it has), with the commit
 that played it and each match's seed and score; `--table FILE ...` prints the markdown table of such files;
 with `--pool` it pools the rows of one configuration trained with several seeds, named `LABEL-s1`,
-`LABEL-s2` ... beside `LABEL` (before any `+override`): the goal difference over all their matches with its
-95% interval, and each seed's mean; with `--kickoff`, by who kicked off (rows that kept their matches).
+`LABEL-s2` ... beside `LABEL` or `LABEL-s0` (training seed 0; before any `+override`), each perhaps played on
+several match sets (--seed): the goal difference over all their matches with its 95% interval, each training
+run's mean, and the 95% interval over the runs' means (Student's t), which counts the spread between training
+runs that the interval over matches leaves out; with `--kickoff`, by who kicked off (rows that kept their matches).
 benchmarks/results/ keeps the rows behind the README's tables.
 `--reading` prints the simulated reader's report on the shipped book and on the paraphrase and contrarian
 books of envs/football/ablation/.
@@ -111,11 +113,19 @@ def commit() -> str | None:
 
 
 _SEED_TAG = re.compile(r"-s\d+(?=\+|$)")
+_SEED_0 = re.compile(r"-s0(?=\+|$)")
+
+
+def training_run(player: str) -> str:
+    """The training run a row's label names: `uri-s0+override` is `uri+override` (training seed 0)."""
+    return _SEED_0.sub("", player)
 
 
 def pooled(rows: list[dict[str, Any]]) -> dict[str, Any]:
-    """The goal difference over every match of `rows` (one configuration, several training seeds): its mean
-    and 95% interval from the rows' means and standard deviations (recovered from their intervals)."""
+    """The goal difference of one configuration at one level, over every match of `rows` (several training
+    seeds, each perhaps on several match sets): its mean and 95% interval from the rows' means and standard
+    deviations (recovered from their intervals); each training run's mean; and, with two runs or more, the
+    two-level interval that treats the runs as the sample (mean of the runs' means, Student's t over runs)."""
     ns = [r["games"] for r in rows]
     means = [r["goal_diff"] for r in rows]
     sds = [(r["goal_diff_ci"][1] - r["goal_diff_ci"][0]) / 2 * math.sqrt(n) / Z95 for r, n in zip(rows, ns, strict=True)]
@@ -123,13 +133,29 @@ def pooled(rows: list[dict[str, Any]]) -> dict[str, Any]:
     mean = sum(n * m for n, m in zip(ns, means, strict=True)) / total
     ss = sum((n - 1) * sd ** 2 + n * (m - mean) ** 2 for n, m, sd in zip(ns, means, sds, strict=True))
     half = Z95 * math.sqrt(ss / (total - 1) / total) if total > 1 else 0.0
-    return {"goal_diff": mean, "goal_diff_ci": [mean - half, mean + half], "games": total, "seeds": means,
-            "wins": sum(r["wins"] for r in rows), "draws": sum(r["draws"] for r in rows),
-            "losses": sum(r["losses"] for r in rows)}
+    games: dict[str, float] = {}
+    goals: dict[str, float] = {}
+    for r in rows:
+        run = training_run(r["player"])
+        games[run] = games.get(run, 0) + r["games"]
+        goals[run] = goals.get(run, 0.0) + r["games"] * r["goal_diff"]
+    runs = {run: goals[run] / games[run] for run in games}
+    out = {"goal_diff": mean, "goal_diff_ci": [mean - half, mean + half], "games": total, "runs": runs,
+           "wins": sum(r["wins"] for r in rows), "draws": sum(r["draws"] for r in rows),
+           "losses": sum(r["losses"] for r in rows)}
+    if len(runs) > 1:
+        from scipy.stats import t
+
+        per_run = np.array(list(runs.values()))
+        centre = float(per_run.mean())
+        spread = float(t.ppf(0.975, len(per_run) - 1) * per_run.std(ddof=1) / math.sqrt(len(per_run)))
+        out["runs_mean"], out["runs_ci"] = centre, [centre - spread, centre + spread]
+    return out
 
 
 def pooled_table(paths: list[Path]) -> str:
-    """A markdown table of the --out files' configurations, each pooled over its training seeds."""
+    """A markdown table of the --out files' configurations, each pooled over its training runs and match sets:
+    the interval over matches, then (two runs or more) the one over runs."""
     rows = read_rows(paths)
     groups = list(dict.fromkeys(_SEED_TAG.sub("", r["player"]) for r in rows))
     levels = [lv for lv in LEVELS if any(r["level"] == lv for r in rows)]
@@ -143,10 +169,13 @@ def pooled_table(paths: list[Path]) -> str:
                 cells.append("")
                 continue
             p = pooled(at)
-            cells.append(f"GD {p['goal_diff']:+.2f} [{p['goal_diff_ci'][0]:+.2f}, {p['goal_diff_ci'][1]:+.2f}], "
-                         f"W-D-L {p['wins']}-{p['draws']}-{p['losses']}, n={p['games']}; per seed "
-                         + " / ".join(f"{m:+.2f}" for m in p["seeds"]))
-        out.append(f"| {group} | {len({r['player'] for r in members})} | " + " | ".join(cells) + " |")
+            cell = (f"GD {p['goal_diff']:+.2f} [{p['goal_diff_ci'][0]:+.2f}, {p['goal_diff_ci'][1]:+.2f}], "
+                    f"W-D-L {p['wins']}-{p['draws']}-{p['losses']}, n={p['games']}")
+            if "runs_ci" in p:
+                cell += (f"; over runs {p['runs_mean']:+.2f} [{p['runs_ci'][0]:+.2f}, {p['runs_ci'][1]:+.2f}], "
+                         "per run " + " / ".join(f"{m:+.2f}" for m in p["runs"].values()))
+            cells.append(cell)
+        out.append(f"| {group} | {len({training_run(r['player']) for r in members})} | " + " | ".join(cells) + " |")
     return "\n".join(out)
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -12,7 +13,7 @@ from typer.testing import CliRunner
 from envs.tictactoe import MinimaxPlayer, RandomPlayer
 from flows.cli import app
 from uri_core.domain import load_domain
-from uri_core.evaluate import PolicyPlayer, evaluate, exact_match, load_player, play_match, wilson
+from uri_core.evaluate import Z95, PolicyPlayer, evaluate, exact_match, load_player, play_match, wilson
 from uri_core.settings import Settings
 
 D = load_domain("tictactoe")
@@ -117,24 +118,38 @@ def test_cli_book_writes_a_tutorial(tmp_path, monkeypatch):
 
 
 def test_pooling_seeds_gives_the_interval_of_all_their_matches_together():
-    import math
-
     fe = load_benchmark("football_eval")
 
-    def row(diffs):
-        n, mean = len(diffs), sum(diffs) / len(diffs)
-        half = fe.Z95 * math.sqrt(sum((d - mean) ** 2 for d in diffs) / (n - 1)) / math.sqrt(n)
-        return {"games": n, "goal_diff": mean, "goal_diff_ci": [mean - half, mean + half],
-                "wins": sum(d > 0 for d in diffs), "draws": sum(d == 0 for d in diffs),
-                "losses": sum(d < 0 for d in diffs)}
-
     one, two = [1, 0, -2, 3, 0, 1], [-1, -1, 0, -3, 2]
-    got, want = fe.pooled([row(one), row(two)]), row(one + two)
+    got, want = fe.pooled([_row("uri", one), _row("uri-s1", two)]), _row("uri", one + two)
     assert got["goal_diff"] == pytest.approx(want["goal_diff"])
     assert got["goal_diff_ci"] == pytest.approx(want["goal_diff_ci"])
     assert (got["games"], got["wins"], got["losses"]) == (11, 4, 4)
-    assert got["seeds"] == pytest.approx([row(one)["goal_diff"], row(two)["goal_diff"]])
+    assert got["runs"] == pytest.approx({"uri": 0.5, "uri-s1": -0.6})
     assert fe._SEED_TAG.sub("", "uri-s2+override") == "uri+override" and fe._SEED_TAG.sub("", "uri-s12") == "uri"
+
+
+def _row(player, diffs):
+    n, mean = len(diffs), sum(diffs) / len(diffs)
+    half = Z95 * math.sqrt(sum((d - mean) ** 2 for d in diffs) / (n - 1)) / math.sqrt(n)
+    return {"player": player, "games": n, "goal_diff": mean, "goal_diff_ci": [mean - half, mean + half],
+            "wins": sum(d > 0 for d in diffs), "draws": sum(d == 0 for d in diffs),
+            "losses": sum(d < 0 for d in diffs)}
+
+
+def test_the_interval_over_training_runs_treats_each_run_as_one_sample():
+    fe = load_benchmark("football_eval")
+    # seed 0 on two match sets (labelled with and without -s0), seeds 1 and 2 on one each
+    rows = [_row("uri+override", [0, 0, -2, 0]), _row("uri-s0+override", [-1, -1, 0, 0]),
+            _row("uri-s1+override", [1, 0, 1, 0]), _row("uri-s2+override", [-2, -1, -1, -2])]
+    got = fe.pooled(rows)
+    assert got["runs"] == pytest.approx({"uri+override": -0.5, "uri-s1+override": 0.5, "uri-s2+override": -1.5})
+    # mean -0.5, standard deviation 1 over three runs; Student's t at 2 degrees of freedom is 4.3027
+    assert got["runs_mean"] == pytest.approx(-0.5)
+    assert got["runs_ci"] == pytest.approx([-0.5 - 4.302653 / 3 ** 0.5, -0.5 + 4.302653 / 3 ** 0.5])
+    # wider than the interval over the 16 matches, which leaves the spread between runs out
+    assert got["runs_ci"][1] - got["runs_ci"][0] > 2 * (got["goal_diff_ci"][1] - got["goal_diff_ci"][0])
+    assert "runs_ci" not in fe.pooled([_row("random+override", [0, -1]), _row("random+override", [-2, 1])])
 
 
 def test_the_pooled_table_reads_every_file_it_is_given(tmp_path):
@@ -146,7 +161,7 @@ def test_the_pooled_table_reads_every_file_it_is_given(tmp_path):
                                                         "goal_diff_ci": [-0.5, 1.5]}) + "\n\n")
     table = fe.pooled_table([tmp_path / "a.jsonl", tmp_path / "b.jsonl"])
     line = next(line for line in table.splitlines() if line.startswith("| uri+override |"))
-    assert "| 2 |" in line and "GD +0.00" in line and "n=4" in line and "per seed -0.50 / +0.50" in line
+    assert "| 2 |" in line and "GD +0.00" in line and "n=4" in line and "per run -0.50 / +0.50" in line
 
 
 def test_the_kickoff_table_splits_kept_matches_by_who_kicked_off(tmp_path):
