@@ -76,13 +76,15 @@ def reading() -> None:
               f"statements per kind {report['statements']}; pieces (one per paragraph and kind) {pieces}")
 
 
-def read_rows(paths: list[Path]) -> list[dict[str, Any]]:
-    return [json.loads(line) for path in paths for line in path.read_text().splitlines() if line.strip()]
+def read_rows(paths: list[Path], levels: list[str] | None = None) -> list[dict[str, Any]]:
+    """The rows of --out files, those at `levels` only when given."""
+    rows = [json.loads(line) for path in paths for line in path.read_text().splitlines() if line.strip()]
+    return [r for r in rows if levels is None or r["level"] in levels]
 
 
-def table(paths: list[Path]) -> str:
+def table(paths: list[Path], levels: list[str] | None = None) -> str:
     """A markdown table of the rows in --out files: one line per player, one cell per level."""
-    rows = read_rows(paths)
+    rows = read_rows(paths, levels)
     players = list(dict.fromkeys(r["player"] for r in rows))
     levels = [lv for lv in LEVELS if any(r["level"] == lv for r in rows)]
     out = ["| player | " + " | ".join(levels) + " |", "|---|" + "---|" * len(levels)]
@@ -153,10 +155,10 @@ def pooled(rows: list[dict[str, Any]]) -> dict[str, Any]:
     return out
 
 
-def pooled_table(paths: list[Path]) -> str:
+def pooled_table(paths: list[Path], levels: list[str] | None = None) -> str:
     """A markdown table of the --out files' configurations, each pooled over its training runs and match sets:
     the interval over matches, then (two runs or more) the one over runs."""
-    rows = read_rows(paths)
+    rows = read_rows(paths, levels)
     groups = list(dict.fromkeys(_SEED_TAG.sub("", r["player"]) for r in rows))
     levels = [lv for lv in LEVELS if any(r["level"] == lv for r in rows)]
     out = ["| configuration | training runs | " + " | ".join(levels) + " |", "|---|---|" + "---|" * len(levels)]
@@ -179,13 +181,13 @@ def pooled_table(paths: list[Path]) -> str:
     return "\n".join(out)
 
 
-def kickoff_table(paths: list[Path]) -> str:
+def kickoff_table(paths: list[Path], levels: list[str] | None = None) -> str:
     """For each configuration of rows that kept their matches, pooled over its training seeds and over the
     paper's levels or the stock ones: the goal difference per match when we kicked off and when the built-in
     AI did, and the difference between the two with its 95% interval (Welch)."""
     from envs.football.env import we_kick_off
 
-    rows = [r for r in read_rows(paths) if r.get("matches")]
+    rows = [r for r in read_rows(paths, levels) if r.get("matches")]
 
     def key(r: dict[str, Any]) -> tuple[str, str]:
         return _SEED_TAG.sub("", r["player"]), r["level"].split("-")[0]
@@ -215,7 +217,7 @@ def main() -> None:
     parser.add_argument("--games", type=int, default=20)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--players", nargs="+", default=["rule-based", "random", "random+override"])
-    parser.add_argument("--levels", nargs="+", default=list(LEVELS))
+    parser.add_argument("--levels", nargs="+", default=list(LEVELS), help="levels to play (or, with --table, to show)")
     parser.add_argument("--max-steps", type=int, default=None, help="shorter matches (default: the full 3000)")
     parser.add_argument("--seed", type=int, default=7)
     parser.add_argument("--out", type=Path, default=None, help="append one JSON line per cell to this file")
@@ -226,8 +228,8 @@ def main() -> None:
     parser.add_argument("--reading", action="store_true", help="print the reader's report on the book and paraphrase")
     args = parser.parse_args()
     if args.table:
-        print(kickoff_table(args.table) if args.kickoff else pooled_table(args.table) if args.pool
-              else table(args.table))
+        show = kickoff_table if args.kickoff else pooled_table if args.pool else table
+        print(show(args.table, args.levels))
         return
     if args.reading:
         reading()

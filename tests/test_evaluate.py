@@ -162,6 +162,8 @@ def test_the_pooled_table_reads_every_file_it_is_given(tmp_path):
     table = fe.pooled_table([tmp_path / "a.jsonl", tmp_path / "b.jsonl"])
     line = next(line for line in table.splitlines() if line.startswith("| uri+override |"))
     assert "| 2 |" in line and "GD +0.00" in line and "n=4" in line and "per run -0.50 / +0.50" in line
+    hard_only = fe.pooled_table([tmp_path / "a.jsonl", tmp_path / "b.jsonl"], ["paper-hard"])
+    assert "paper-easy" not in hard_only and "uri" not in hard_only
 
 
 def test_the_kickoff_table_splits_kept_matches_by_who_kicked_off(tmp_path):
