@@ -135,7 +135,7 @@ def pooled(rows: list[dict[str, Any]]) -> dict[str, Any]:
     mean = sum(n * m for n, m in zip(ns, means, strict=True)) / total
     ss = sum((n - 1) * sd ** 2 + n * (m - mean) ** 2 for n, m, sd in zip(ns, means, sds, strict=True))
     half = Z95 * math.sqrt(ss / (total - 1) / total) if total > 1 else 0.0
-    games: dict[str, float] = {}
+    games: dict[str, int] = {}
     goals: dict[str, float] = {}
     for r in rows:
         run = training_run(r["player"])
