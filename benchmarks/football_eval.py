@@ -82,15 +82,20 @@ def read_rows(paths: list[Path], levels: list[str] | None = None) -> list[dict[s
     return [r for r in rows if levels is None or r["level"] in levels]
 
 
+def _levels_in(rows: list[dict[str, Any]]) -> list[str]:
+    """The levels the rows were played at, in LEVELS order: a table's columns."""
+    return [lv for lv in LEVELS if any(r["level"] == lv for r in rows)]
+
+
 def table(paths: list[Path], levels: list[str] | None = None) -> str:
     """A markdown table of the rows in --out files: one line per player, one cell per level."""
     rows = read_rows(paths, levels)
     players = list(dict.fromkeys(r["player"] for r in rows))
-    levels = [lv for lv in LEVELS if any(r["level"] == lv for r in rows)]
-    out = ["| player | " + " | ".join(levels) + " |", "|---|" + "---|" * len(levels)]
+    columns = _levels_in(rows)
+    out = ["| player | " + " | ".join(columns) + " |", "|---|" + "---|" * len(columns)]
     for player in players:
         cells = []
-        for level in levels:
+        for level in columns:
             r = next((r for r in rows if r["player"] == player and r["level"] == level), None)
             cells.append("" if r is None else
                          f"{r['win']:.2f} [{r['win_ci'][0]:.2f}, {r['win_ci'][1]:.2f}] W-D-L {r['wins']}-{r['draws']}-"
@@ -160,12 +165,12 @@ def pooled_table(paths: list[Path], levels: list[str] | None = None) -> str:
     the interval over matches, then (two runs or more) the one over runs."""
     rows = read_rows(paths, levels)
     groups = list(dict.fromkeys(_SEED_TAG.sub("", r["player"]) for r in rows))
-    levels = [lv for lv in LEVELS if any(r["level"] == lv for r in rows)]
-    out = ["| configuration | training runs | " + " | ".join(levels) + " |", "|---|---|" + "---|" * len(levels)]
+    columns = _levels_in(rows)
+    out = ["| configuration | training runs | " + " | ".join(columns) + " |", "|---|---|" + "---|" * len(columns)]
     for group in groups:
         members = [r for r in rows if _SEED_TAG.sub("", r["player"]) == group]
         cells = []
-        for level in levels:
+        for level in columns:
             at = [r for r in members if r["level"] == level]
             if not at:
                 cells.append("")
