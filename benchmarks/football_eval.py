@@ -19,7 +19,8 @@ with `--pool` it pools the rows of one configuration trained with several seeds,
 `LABEL-s2` ... beside `LABEL` or `LABEL-s0` (training seed 0; before any `+override`), each perhaps played on
 several match sets (--seed): the goal difference over all their matches with its 95% interval, each training
 run's mean, and the 95% interval over the runs' means (Student's t), which counts the spread between training
-runs that the interval over matches leaves out; with `--kickoff`, by who kicked off (rows that kept their matches).
+runs that the interval over matches leaves out; with `--kickoff`, by who kicked off, and with `--goals`, the
+goals scored and conceded per match (both from the rows that kept their matches).
 benchmarks/results/ keeps the rows behind the README's tables.
 `--reading` prints the simulated reader's report on the shipped book and on the paraphrase and contrarian
 books of envs/football/ablation/.
@@ -217,6 +218,31 @@ def kickoff_table(paths: list[Path], levels: list[str] | None = None) -> str:
     return "\n".join(out)
 
 
+def goals_table(paths: list[Path], levels: list[str] | None = None) -> str:
+    """Where the goal difference comes from: for each configuration of rows that kept their matches, pooled
+    over its training runs and match sets, the goals scored and conceded per match at each level with their
+    95% intervals over matches."""
+    rows = [r for r in read_rows(paths, levels) if r.get("matches")]
+    groups = list(dict.fromkeys(_SEED_TAG.sub("", r["player"]) for r in rows))
+    columns = _levels_in(rows)
+    out = ["| configuration | " + " | ".join(columns) + " |", "|---|" + "---|" * len(columns)]
+    for group in groups:
+        cells = []
+        for level in columns:
+            scores = np.array([m[1:] for r in rows if _SEED_TAG.sub("", r["player"]) == group
+                               and r["level"] == level for m in r["matches"]], dtype=float).reshape(-1, 2)
+            cells.append("" if not len(scores) else "; ".join(
+                f"{what} {_mean_ci(scores[:, side])}" for side, what in ((0, "for"), (1, "against")))
+                + f", n={len(scores)}")
+        out.append(f"| {group} | " + " | ".join(cells) + " |")
+    return "\n".join(out)
+
+
+def _mean_ci(values: np.ndarray) -> str:
+    half = Z95 * values.std(ddof=1) / math.sqrt(len(values)) if len(values) > 1 else 0.0
+    return f"{values.mean():.2f} [{values.mean() - half:.2f}, {values.mean() + half:.2f}]"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--games", type=int, default=20)
@@ -230,10 +256,13 @@ def main() -> None:
     parser.add_argument("--pool", action="store_true", help="with --table: pool each configuration's seeds")
     parser.add_argument("--kickoff", action="store_true",
                         help="with --table: each configuration's goal difference by who kicked off")
+    parser.add_argument("--goals", action="store_true",
+                        help="with --table: each configuration's goals for and against (rows that kept their matches)")
     parser.add_argument("--reading", action="store_true", help="print the reader's report on the book and paraphrase")
     args = parser.parse_args()
     if args.table:
-        show = kickoff_table if args.kickoff else pooled_table if args.pool else table
+        show = (kickoff_table if args.kickoff else goals_table if args.goals else pooled_table if args.pool
+                else table)
         print(show(args.table, args.levels))
         return
     if args.reading:

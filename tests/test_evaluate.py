@@ -180,3 +180,17 @@ def test_the_kickoff_table_splits_kept_matches_by_who_kicked_off(tmp_path):
     lines = fe.kickoff_table([tmp_path / "rows.jsonl"]).splitlines()
     assert len(lines) == 3 and lines[2].startswith("| uri+override | paper-easy, paper-hard |")
     assert "GD +1.50, n=2 | GD -2.00, n=2 | +3.50 [" in lines[2]
+
+
+def test_the_goals_table_splits_the_goal_difference_into_goals_for_and_against(tmp_path):
+    fe = load_benchmark("football_eval")
+    rows = [{"player": "uri-s1+override", "level": "paper-hard", "matches": [[1, 2, 0], [2, 0, 1]]},
+            {"player": "uri-s2+override", "level": "paper-hard", "matches": [[3, 1, 3], [4, 1, 0]]},
+            {"player": "random", "level": "paper-hard", "games": 20}]  # kept no matches: not in the table
+    (tmp_path / "rows.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    lines = fe.goals_table([tmp_path / "rows.jsonl"]).splitlines()
+    assert len(lines) == 3 and lines[2].startswith("| uri+override |")
+    # for 2, 0, 1, 1: mean 1, sd sqrt(2/3); against 0, 1, 3, 0: mean 1, sd sqrt(2)
+    half_for, half_against = Z95 * math.sqrt(2 / 3) / 2, Z95 * math.sqrt(2) / 2
+    assert f"for 1.00 [{1 - half_for:.2f}, {1 + half_for:.2f}]" in lines[2]
+    assert f"against 1.00 [{1 - half_against:.2f}, {1 + half_against:.2f}], n=4" in lines[2]
