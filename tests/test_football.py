@@ -352,3 +352,17 @@ def test_football_presets_apply_only_to_football():
     assert (paper.introspect.n_ens, paper.introspect.ens_epochs, paper.introspect.alpha) == (20, 50, 60.0)
     assert paper.evaluate.opponents == ["paper-easy", "paper-medium", "paper-hard"] and paper.evaluate.env["override"]
     assert Settings(preset="tiny").evaluate.env == {}
+
+
+def test_off_ball_counts_only_their_ball_beyond_the_duel_and_names_each_movement_by_the_ball():
+    ob = load_benchmark("off_ball")
+    far = _zone_state((10, 6), (13, 6), 2)       # their ball three zones east of the active player
+    assert ob.off_ball(far)
+    assert not ob.off_ball(_zone_state((10, 6), (11, 7), 2))          # within a zone: the override's duel
+    assert not ob.off_ball(_zone_state((10, 6), (13, 6), 1))          # our ball
+    assert not ob.off_ball(_zone_state((10, 6), (13, 6), 2, "ThrowIn"))
+    a = {name: i for i, name in enumerate(S.ACTION_NAMES)}
+    assert [ob.kind(far, a[n]) for n in ("right", "top_right", "bottom", "left", "bottom_left", "sprint",
+                                         "idle", "short_pass")] == [
+        "to ball", "near", "across", "away", "away", "sprint", "idle", "other"]
+    assert ob.shares([far, far], [a["right"], a["left"]])["to ball"] == 0.5
