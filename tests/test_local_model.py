@@ -50,6 +50,11 @@ def test_local_model_answers_schema_constrained_json(clean_env: Path, tmp_path: 
     assert row["calls"] == 1 and row["prompt_tokens"] > 20 and row["completion_tokens"] > 3
     # the model is loaded once per process
     assert len([k for k in local._models if k[0].endswith(".gguf")]) == 1
+    # closed (as at exit), the models are freed and the next call loads the model again
+    local.close_all()
+    assert not local._models
+    again = gateway.complete(stage="rehearse", role="policy", messages=MESSAGES, response_model=Move, seed=3)
+    assert again.value.side in ("X", "O") and len(local._models) == 1
 
 
 def test_local_model_by_path(clean_env: Path, tmp_path: Path) -> None:

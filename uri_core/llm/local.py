@@ -10,6 +10,7 @@ llama-cpp-python is optional: `make setup-local` installs it (built portably) an
 from __future__ import annotations
 
 import asyncio
+import atexit
 import importlib.util
 import json
 import os
@@ -96,6 +97,17 @@ def load(name: str, n_ctx: int = DEFAULT_N_CTX) -> Any:
             _models[key] = llm
             _run_locks[key] = threading.Lock()
         return _models[key]
+
+
+@atexit.register
+def close_all() -> None:
+    """Free every loaded model. At exit this runs before the interpreter's teardown, where llama-cpp-python's
+    own `__del__` would free them after the module globals it calls have gone (a TypeError at exit)."""
+    with _models_lock:
+        for llm in _models.values():
+            llm.close()
+        _models.clear()
+        _run_locks.clear()
 
 
 def _lock_for(llm: Any) -> threading.Lock:
