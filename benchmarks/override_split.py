@@ -6,10 +6,11 @@ took our own loose balls, between a carrier's touches and while our pass travell
 It prints one JSON line per variant: goal difference per match with its 95% interval, goals for and
 against, wins, losses, the fraction of steps the rule-based AI took, in all and by reason (set piece,
 their ball, a loose ball we touched last, one they touched last or nobody has touched yet), the share of
-steps the ball was ours, and our spells of possession by who won the ball (the policy, or the rule-based
-AI acting for it): how many per match, how long, and what share ended in a goal for us. Seeds: match g
-plays `first + g`; the README's split uses --first 91001, a range the evaluation table
-(`football_eval.py --seed 7`: 70,049 on) never plays.
+steps the ball was ours, the share the policy played without it (the ball not ours and the rule-based
+AI not acting: where the policy's own defending counts), and our spells of possession by who won the
+ball (the policy, or the rule-based AI acting for it): how many per match, how long, and what share ended
+in a goal for us. Seeds: match g plays `first + g`; the README's split uses --first 91001, a range the
+evaluation table (`football_eval.py --seed 7`: 70,049 on) never plays.
 
 Usage: python benchmarks/override_split.py POLICY --level paper-easy --games 10 --first 91001
 """
@@ -41,16 +42,19 @@ class Variant:
     def __init__(self, name: str) -> None:
         self.name = name
         self.why = dict.fromkeys(WHY, 0)
+        self.policy_without_ball = 0
         self.spells: list[dict[str, Any]] = []
         self._fired = False
 
     def __call__(self, state: dict[str, Any], last_touch: int) -> bool:
-        from envs.football.rules import overrides
+        from envs.football.rules import in_our_possession, overrides
 
         self._follow_possession(state, last_touch)
         fired = self.name != "off" and overrides(state, last_touch if self.name == "b3" else 0)
         if fired:
             self.why[self.reason(state, last_touch)] += 1
+        elif not in_our_possession(state, last_touch):
+            self.policy_without_ball += 1
         self._fired = fired
         return fired
 
@@ -89,6 +93,7 @@ def match(args: tuple[str, str, int, str]) -> dict[str, Any]:
     return {"left": score["left"], "right": score["right"], "taken": score["overridden"],
             **{k: v / steps for k, v in variant.why.items()},
             "possession": sum(s["steps"] for s in variant.spells) / steps,
+            "policy_without_ball": variant.policy_without_ball / steps,
             **{f"spells_{who}": len(v) for who, v in spells.items()},
             **{f"spell_steps_{who}": sum(s["steps"] for s in v) for who, v in spells.items()},
             **{f"spells_scored_{who}": sum(s["scored"] for s in v) for who, v in spells.items()}}
@@ -120,6 +125,7 @@ def main() -> None:
                 "rule_based_share": round(float(np.mean([r["taken"] for r in rows])), 3),
                 "share_by_reason": {k: round(float(np.mean([r[k] for r in rows])), 3) for k in WHY},
                 "possession_share": round(float(np.mean([r["possession"] for r in rows])), 3),
+                "policy_without_ball_share": round(float(np.mean([r["policy_without_ball"] for r in rows])), 3),
                 "spells": {who: _spells(rows, who) for who in ("policy", "rule-based")}}), flush=True)
 
 

@@ -257,6 +257,7 @@ def test_override_split_credits_each_spell_of_possession_to_who_won_the_ball():
     assert [(s["won_by"], s["steps"], s["scored"]) for s in variant.spells] == [
         ("rule-based", 3, False), ("policy", 2, True)]
     assert variant.why["theirs"] == 2
+    assert variant.policy_without_ball == 1  # their ball far away
 
 
 def _carrier_at(x: float, y: float, opponent: tuple[float, float] | None = None) -> dict:
