@@ -12,7 +12,8 @@ ball (the policy, or the rule-based AI acting for it): how many per match, how l
 in a goal for us. Seeds: match g plays `first + g`; the README's split uses --first 91001, a range the
 evaluation table (`football_eval.py --seed 7`: 70,049 on) never plays.
 
-Usage: python benchmarks/override_split.py POLICY --level paper-easy --games 10 --first 91001
+Usage: python benchmarks/override_split.py [POLICY] --level paper-easy --games 10 --first 91001 (`make bench`
+runs it bare: random, 30 matches)
 """
 
 from __future__ import annotations
@@ -101,7 +102,8 @@ def match(args: tuple[str, str, int, str]) -> dict[str, Any]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("policy", help="a trained policy's path or a baseline name (random, rule-based-zones)")
+    parser.add_argument("policy", nargs="?", default="random",
+                        help="a trained policy's path or a baseline name (random, rule-based-zones); default random")
     parser.add_argument("--level", default="paper-easy")
     parser.add_argument("--games", type=int, default=10)
     parser.add_argument("--first", type=int, default=91001)
