@@ -221,7 +221,7 @@ def kickoff_table(paths: list[Path], levels: list[str] | None = None) -> str:
 def goals_table(paths: list[Path], levels: list[str] | None = None) -> str:
     """Where the goal difference comes from: for each configuration of rows that kept their matches, pooled
     over its training runs and match sets, the goals scored and conceded per match at each level with their
-    95% intervals over matches."""
+    95% intervals over matches (normal approximation: a lower bound can fall below zero)."""
     rows = [r for r in read_rows(paths, levels) if r.get("matches")]
     groups = list(dict.fromkeys(_SEED_TAG.sub("", r["player"]) for r in rows))
     columns = _levels_in(rows)
@@ -229,8 +229,8 @@ def goals_table(paths: list[Path], levels: list[str] | None = None) -> str:
     for group in groups:
         cells = []
         for level in columns:
-            scores = np.array([m[1:] for r in rows if _SEED_TAG.sub("", r["player"]) == group
-                               and r["level"] == level for m in r["matches"]], dtype=float).reshape(-1, 2)
+            scores = np.array([[ours, theirs] for r in rows if _SEED_TAG.sub("", r["player"]) == group
+                               and r["level"] == level for _, ours, theirs in r["matches"]], dtype=float).reshape(-1, 2)
             cells.append("" if not len(scores) else "; ".join(
                 f"{what} {_mean_ci(scores[:, side])}" for side, what in ((0, "for"), (1, "against")))
                 + f", n={len(scores)}")
@@ -253,11 +253,12 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=7)
     parser.add_argument("--out", type=Path, default=None, help="append one JSON line per cell to this file")
     parser.add_argument("--table", type=Path, nargs="+", default=None, help="print the markdown table of --out files")
-    parser.add_argument("--pool", action="store_true", help="with --table: pool each configuration's seeds")
-    parser.add_argument("--kickoff", action="store_true",
-                        help="with --table: each configuration's goal difference by who kicked off")
-    parser.add_argument("--goals", action="store_true",
-                        help="with --table: each configuration's goals for and against (rows that kept their matches)")
+    view = parser.add_mutually_exclusive_group()
+    view.add_argument("--pool", action="store_true", help="with --table: pool each configuration's seeds")
+    view.add_argument("--kickoff", action="store_true",
+                      help="with --table: each configuration's goal difference by who kicked off")
+    view.add_argument("--goals", action="store_true",
+                      help="with --table: each configuration's goals for and against (rows that kept their matches)")
     parser.add_argument("--reading", action="store_true", help="print the reader's report on the book and paraphrase")
     args = parser.parse_args()
     if args.table:

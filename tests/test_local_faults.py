@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import sys
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -226,3 +227,21 @@ def test_raw_control_characters_in_grammar_output_are_re_encoded() -> None:
     fixed = local.strict_json(raw)
     assert json.loads(fixed) == {"title": "centre", "code": "def policy(board):\n    return 4"}
     assert local.strict_json('{"cut": "trunc') == '{"cut": "trunc'
+
+
+def test_close_all_frees_every_model_but_one_still_generating(monkeypatch: pytest.MonkeyPatch) -> None:
+    class Model:
+        closed = 0
+
+        def close(self) -> None:
+            self.closed += 1
+
+    idle, busy = Model(), Model()
+    monkeypatch.setattr(local, "_models", {("a.gguf", 1): idle, ("b.gguf", 1): busy})
+    monkeypatch.setattr(local, "_run_locks", {("a.gguf", 1): threading.Lock(), ("b.gguf", 1): threading.Lock()})
+    monkeypatch.setattr(local, "CLOSE_WAIT_S", 0.05)
+    local._run_locks[("b.gguf", 1)].acquire()  # a generation in progress
+    local.close_all()
+    assert (idle.closed, busy.closed) == (1, 0) and not local._models and not local._run_locks
+    local.close_all()  # closing again closes nothing twice
+    assert idle.closed == 1

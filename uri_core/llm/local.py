@@ -69,6 +69,7 @@ def _llama_cpp() -> Any:
     return llama_cpp
 
 
+CLOSE_WAIT_S = 5.0  # how long close_all waits for a generation in progress
 _models: dict[tuple[str, int], Any] = {}
 _models_lock = threading.Lock()
 # One llama.cpp context is not safe to use from two threads at once.
@@ -104,10 +105,15 @@ def close_all() -> None:
     """Free every loaded model. At exit this runs before the interpreter's teardown, where llama-cpp-python's
     own `__del__` would free them after the module globals it calls have gone (a TypeError at exit)."""
     with _models_lock:
-        for llm in _models.values():
-            llm.close()
-        _models.clear()
-        _run_locks.clear()
+        loaded = [(_models.pop(key), _run_locks.pop(key)) for key in list(_models)]
+    for llm, lock in loaded:
+        # never under a generation still running in another (daemon) thread; one that does not end in time
+        # keeps its model, and the exit does not wait for it
+        if lock.acquire(timeout=CLOSE_WAIT_S):
+            try:
+                llm.close()
+            finally:
+                lock.release()
 
 
 def _lock_for(llm: Any) -> threading.Lock:
