@@ -44,7 +44,7 @@ import numpy as np
 
 from envs.football import LEVELS
 from envs.football.evaluate import evaluate_football
-from uri_core.evaluate import Z95
+from uri_core.evaluate import Z95, mean_half_width
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -227,10 +227,11 @@ def goals_table(paths: list[Path], levels: list[str] | None = None) -> str:
     columns = _levels_in(rows)
     out = ["| configuration | " + " | ".join(columns) + " |", "|---|" + "---|" * len(columns)]
     for group in groups:
+        members = [r for r in rows if _SEED_TAG.sub("", r["player"]) == group]
         cells = []
         for level in columns:
-            scores = np.array([[ours, theirs] for r in rows if _SEED_TAG.sub("", r["player"]) == group
-                               and r["level"] == level for _, ours, theirs in r["matches"]], dtype=float).reshape(-1, 2)
+            scores = np.array([[ours, theirs] for r in members if r["level"] == level
+                               for _, ours, theirs in r["matches"]], dtype=float).reshape(-1, 2)
             cells.append("" if not len(scores) else "; ".join(
                 f"{what} {_mean_ci(scores[:, side])}" for side, what in ((0, "for"), (1, "against")))
                 + f", n={len(scores)}")
@@ -239,7 +240,7 @@ def goals_table(paths: list[Path], levels: list[str] | None = None) -> str:
 
 
 def _mean_ci(values: np.ndarray) -> str:
-    half = Z95 * values.std(ddof=1) / math.sqrt(len(values)) if len(values) > 1 else 0.0
+    half = mean_half_width(values)
     return f"{values.mean():.2f} [{values.mean() - half:.2f}, {values.mean() + half:.2f}]"
 
 

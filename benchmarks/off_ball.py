@@ -43,9 +43,9 @@ def off_ball(state: dict[str, Any]) -> bool:
 
 def kind(state: dict[str, Any], action: int) -> str:
     """Which of KINDS an action is in a state off the ball."""
-    if action == 13:
+    if action == P.ACTIONS["action_sprint"]:
         return "sprint"
-    if action in (0, 14):
+    if action in (P.ACTIONS["action_idle"], P.ACTIONS["action_release_direction"]):
         return "idle"
     if action not in ACTION_DIRECTION:
         return "other"

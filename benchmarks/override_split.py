@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
@@ -28,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from envs.football.evaluate import workers_end_with_sigterm
-from uri_core.evaluate import Z95
+from uri_core.evaluate import mean_half_width
 
 VARIANTS = ("off", "b3", "loose-theirs")
 WHY = ("set_piece", "theirs", "loose_we_touched_last", "loose_they_touched_last")
@@ -48,18 +47,19 @@ class Variant:
         self._fired = False
 
     def __call__(self, state: dict[str, Any], last_touch: int) -> bool:
-        from envs.football.rules import in_our_possession, overrides
+        from envs.football.rules import overrides
 
-        self._follow_possession(state, last_touch)
+        ours = self._follow_possession(state, last_touch)
         fired = self.name != "off" and overrides(state, last_touch if self.name == "b3" else 0)
         if fired:
             self.why[self.reason(state, last_touch)] += 1
-        elif not in_our_possession(state, last_touch):
+        elif not ours:
             self.policy_without_ball += 1
         self._fired = fired
         return fired
 
-    def _follow_possession(self, state: dict[str, Any], last_touch: int) -> None:
+    def _follow_possession(self, state: dict[str, Any], last_touch: int) -> bool:
+        """Count this step in our spells of possession; whether the ball is ours."""
         from envs.football.rules import in_our_possession
 
         ours = in_our_possession(state, last_touch)
@@ -73,6 +73,7 @@ class Variant:
             spell = self.spells[-1]
             spell["steps"] += 1
             spell["scored"] = state["score"][0] > spell["goals_at_start"]
+        return ours
 
     @staticmethod
     def reason(state: dict[str, Any], last_touch: int) -> str:
@@ -116,7 +117,7 @@ def main() -> None:
             jobs = [(args.policy, args.level, args.first + g, variant) for g in range(args.games)]
             rows = list(pool.map(match, jobs))
             gd = np.array([r["left"] - r["right"] for r in rows], dtype=float)
-            half = Z95 * gd.std(ddof=1) / math.sqrt(len(gd)) if len(gd) > 1 else 0.0
+            half = mean_half_width(gd)
             print(json.dumps({
                 "policy": args.policy, "level": args.level, "variant": variant, "games": len(gd),
                 "seeds": f"{args.first}-{args.first + args.games - 1}", "goal_diff": round(gd.mean(), 3),

@@ -27,6 +27,14 @@ def test_wilson_known_values():
         wilson(0, 0)
 
 
+def test_mean_half_width_is_the_normal_interval_of_a_mean():
+    from uri_core.evaluate import mean_half_width
+
+    # 0, 1, 3, 0: sd sqrt(2), four values
+    assert mean_half_width([0, 1, 3, 0]) == pytest.approx(Z95 * math.sqrt(2) / 2)
+    assert mean_half_width([2]) == 0.0
+
+
 def test_sampled_and_exact_agree_within_the_interval():
     exact = exact_match(D, RandomPlayer(), RandomPlayer())
     sampled = play_match(D, RandomPlayer(), RandomPlayer(), games=1500, seed=2)

@@ -38,6 +38,12 @@ def net_interval(win: float, loss: float, n: int, z: float = Z95) -> tuple[float
     return max(-1.0, net - half), min(1.0, net + half)
 
 
+def mean_half_width(values: Any, z: float = Z95) -> float:
+    """Half the normal 95% interval of the mean of `values` (sample standard deviation; 0 for one value)."""
+    values = np.asarray(values, dtype=float)
+    return z * float(values.std(ddof=1)) / math.sqrt(len(values)) if len(values) > 1 else 0.0
+
+
 class PolicyPlayer(Opponent):
     """A trained policy (`.action_probs(state_vec, legal)`) as a player; greedy, so its distribution is known."""
 

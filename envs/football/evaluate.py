@@ -6,7 +6,6 @@ With `override=True` appendix B.3's low-level control is on: the env lets the ru
 
 from __future__ import annotations
 
-import math
 import multiprocessing
 import signal
 import threading
@@ -118,7 +117,7 @@ def evaluate_football(policy: str, level: str, games: int, seed: int = 0, worker
     """`games` matches of `policy` against the built-in AI at `level` (a name of envs.football.LEVELS).
     LLM players (given `deps`) play in this process, one match after another."""
     from envs.football import LEVELS
-    from uri_core.evaluate import net_interval, wilson
+    from uri_core.evaluate import mean_half_width, net_interval, wilson
 
     if level not in LEVELS:
         raise ValueError(f"unknown level {level!r}; choose one of {list(LEVELS)}")
@@ -143,8 +142,7 @@ def evaluate_football(policy: str, level: str, games: int, seed: int = 0, worker
     diffs = np.array([r["left"] - r["right"] for r in results], dtype=float)
     win, draw, loss = (int((diffs > 0).sum()), int((diffs == 0).sum()), int((diffs < 0).sum()))
     n = games
-    sd = float(diffs.std(ddof=1)) if n > 1 else 0.0
-    half = 1.959963984540054 * sd / math.sqrt(n)
+    half = mean_half_width(diffs)
     return MatchResult(policy=policy + ("+override" if override else ""), opponent=level,
                        win=win / n, draw=draw / n, loss=loss / n, net=(win - loss) / n, games=n, exact=False,
                        win_ci=wilson(win, n), net_ci=net_interval(win / n, loss / n, n),
