@@ -9,7 +9,7 @@ export PREFECT_SERVER_ANALYTICS_ENABLED := false
 export LITELLM_LOCAL_MODEL_COST_MAP := True
 export HF_HUB_OFFLINE := 1
 
-.PHONY: setup setup-local setup-football demo test test-fast lint bench ui clean
+.PHONY: setup setup-local setup-football demo test test-fast lint bench bench-football ui clean
 
 setup: $(STAMP)
 
@@ -64,8 +64,13 @@ test-fast: setup
 lint: setup
 	$(BIN)/ruff check uri_core envs flows tests benchmarks
 
-bench: setup
-	for f in benchmarks/*.py; do echo "== $$f"; $(BIN)/python $$f || exit 1; done
+# Every benchmark but the football table, which plays 360 full matches (about three hours on two cores).
+bench: setup setup-football
+	for f in benchmarks/*.py; do [ $$f = benchmarks/football_eval.py ] && continue; \
+		echo "== $$f"; $(BIN)/python $$f || exit 1; done
+
+bench-football: setup setup-football
+	mkdir -p runs && $(BIN)/python benchmarks/football_eval.py --out runs/football-eval.jsonl
 
 ui: setup
 	$(BIN)/prefect server start --host 127.0.0.1 --port 4200

@@ -20,7 +20,8 @@ with `--pool` it pools the rows of one configuration trained with several seeds,
 several match sets (--seed): the goal difference over all their matches with its 95% interval, each training
 run's mean, and the 95% interval over the runs' means (Student's t), which counts the spread between training
 runs that the interval over matches leaves out; with `--kickoff`, by who kicked off, and with `--goals`, the
-goals scored and conceded per match (both from the rows that kept their matches).
+goals scored and conceded per match (both from the rows that kept their matches); with `--gap A B`, A's
+pooled goal difference less B's with its 95% interval, and how far apart A's and B's own intervals are.
 benchmarks/results/ keeps the rows behind the README's tables.
 `--reading` prints the simulated reader's report on the shipped book and on the paraphrase and contrarian
 books of envs/football/ablation/.
@@ -37,6 +38,7 @@ import re
 import subprocess
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -161,29 +163,85 @@ def pooled(rows: list[dict[str, Any]]) -> dict[str, Any]:
     return out
 
 
+def _configurations(rows: list[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
+    """The rows of each configuration (a label less its training seed), in the order they first appear."""
+    groups: dict[str, list[dict[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault(_SEED_TAG.sub("", r["player"]), []).append(r)
+    return groups
+
+
+def _grid(rows: list[dict[str, Any]], cell: Callable[[list[dict[str, Any]]], str], runs_column: bool = False) -> str:
+    """A markdown table of the rows' configurations by level; `cell` fills a level's cell from that
+    configuration's rows there (never empty), and `runs_column` adds the number of training runs."""
+    columns = _levels_in(rows)
+    runs = "training runs | " if runs_column else ""
+    out = [f"| configuration | {runs}" + " | ".join(columns) + " |", "|---|" + "---|" * (len(columns) + runs_column)]
+    for group, members in _configurations(rows).items():
+        cells = [cell(at) if (at := [r for r in members if r["level"] == level]) else "" for level in columns]
+        runs = f"{len({training_run(r['player']) for r in members})} | " if runs_column else ""
+        out.append(f"| {group} | {runs}" + " | ".join(cells) + " |")
+    return "\n".join(out)
+
+
+def _pooled_cell(at: list[dict[str, Any]]) -> str:
+    p = pooled(at)
+    cell = (f"GD {p['goal_diff']:+.2f} [{p['goal_diff_ci'][0]:+.2f}, {p['goal_diff_ci'][1]:+.2f}], "
+            f"W-D-L {p['wins']}-{p['draws']}-{p['losses']}, n={p['games']}")
+    if "runs_ci" in p:
+        cell += (f"; over runs {p['runs_mean']:+.2f} [{p['runs_ci'][0]:+.2f}, {p['runs_ci'][1]:+.2f}], "
+                 "per run " + " / ".join(f"{m:+.2f}" for m in p["runs"].values()))
+    return cell
+
+
 def pooled_table(paths: list[Path], levels: list[str] | None = None) -> str:
     """A markdown table of the --out files' configurations, each pooled over its training runs and match sets:
     the interval over matches, then (two runs or more) the one over runs."""
+    return _grid(read_rows(paths, levels), _pooled_cell, runs_column=True)
+
+
+def gap(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
+    """Configuration a's pooled goal difference (`pooled`) less b's: the difference with its 95% interval
+    (normal, over matches: the two standard errors combined), and how far apart the two configurations' own
+    95% intervals are (negative: they overlap by that much), over matches and, where a has several training
+    runs, a's interval over runs against b's (its interval over runs too where it has one)."""
+    diff = a["goal_diff"] - b["goal_diff"]
+    half = math.hypot(*((p["goal_diff_ci"][1] - p["goal_diff_ci"][0]) / 2 for p in (a, b)))
+
+    def apart(x: list[float], y: list[float]) -> float:
+        return max(x[0] - y[1], y[0] - x[1])
+
+    out = {"diff": diff, "diff_ci": [diff - half, diff + half], "apart": apart(a["goal_diff_ci"], b["goal_diff_ci"])}
+    if "runs_ci" in a:
+        out["apart_over_runs"] = apart(a["runs_ci"], b.get("runs_ci", b["goal_diff_ci"]))
+    return out
+
+
+def gap_table(paths: list[Path], pairs: list[list[str]], levels: list[str] | None = None) -> str:
+    """For each pair of configurations (A, B): at each level, A's goal difference less B's with its 95%
+    interval, and whether their own intervals are apart (the done-when's reading) or by how much they overlap."""
     rows = read_rows(paths, levels)
-    groups = list(dict.fromkeys(_SEED_TAG.sub("", r["player"]) for r in rows))
-    columns = _levels_in(rows)
-    out = ["| configuration | training runs | " + " | ".join(columns) + " |", "|---|---|" + "---|" * len(columns)]
-    for group in groups:
-        members = [r for r in rows if _SEED_TAG.sub("", r["player"]) == group]
+    groups, columns = _configurations(rows), _levels_in(rows)
+    missing = sorted({name for pair in pairs for name in pair} - set(groups))
+    if missing:
+        raise SystemExit(f"no rows for configuration(s) {missing}; the files have {sorted(groups)}")
+
+    def said(x: float) -> str:
+        return f"apart by {x:.2f}" if x > 0 else f"overlap by {-x:.2f}"
+
+    out = ["| A less B | " + " | ".join(columns) + " |", "|---|" + "---|" * len(columns)]
+    for a, b in pairs:
         cells = []
         for level in columns:
-            at = [r for r in members if r["level"] == level]
-            if not at:
+            at = [[r for r in groups[name] if r["level"] == level] for name in (a, b)]
+            if not all(at):
                 cells.append("")
                 continue
-            p = pooled(at)
-            cell = (f"GD {p['goal_diff']:+.2f} [{p['goal_diff_ci'][0]:+.2f}, {p['goal_diff_ci'][1]:+.2f}], "
-                    f"W-D-L {p['wins']}-{p['draws']}-{p['losses']}, n={p['games']}")
-            if "runs_ci" in p:
-                cell += (f"; over runs {p['runs_mean']:+.2f} [{p['runs_ci'][0]:+.2f}, {p['runs_ci'][1]:+.2f}], "
-                         "per run " + " / ".join(f"{m:+.2f}" for m in p["runs"].values()))
-            cells.append(cell)
-        out.append(f"| {group} | {len({training_run(r['player']) for r in members})} | " + " | ".join(cells) + " |")
+            g = gap(pooled(at[0]), pooled(at[1]))
+            cells.append(f"{g['diff']:+.2f} [{g['diff_ci'][0]:+.2f}, {g['diff_ci'][1]:+.2f}]; intervals "
+                         f"{said(g['apart'])}" + (f", over runs {said(g['apart_over_runs'])}"
+                                                  if "apart_over_runs" in g else ""))
+        out.append(f"| {a} less {b} | " + " | ".join(cells) + " |")
     return "\n".join(out)
 
 
@@ -222,21 +280,12 @@ def goals_table(paths: list[Path], levels: list[str] | None = None) -> str:
     """Where the goal difference comes from: for each configuration of rows that kept their matches, pooled
     over its training runs and match sets, the goals scored and conceded per match at each level with their
     95% intervals over matches (normal approximation: a lower bound can fall below zero)."""
-    rows = [r for r in read_rows(paths, levels) if r.get("matches")]
-    groups = list(dict.fromkeys(_SEED_TAG.sub("", r["player"]) for r in rows))
-    columns = _levels_in(rows)
-    out = ["| configuration | " + " | ".join(columns) + " |", "|---|" + "---|" * len(columns)]
-    for group in groups:
-        members = [r for r in rows if _SEED_TAG.sub("", r["player"]) == group]
-        cells = []
-        for level in columns:
-            scores = np.array([[ours, theirs] for r in members if r["level"] == level
-                               for _, ours, theirs in r["matches"]], dtype=float).reshape(-1, 2)
-            cells.append("" if not len(scores) else "; ".join(
-                f"{what} {_mean_ci(scores[:, side])}" for side, what in ((0, "for"), (1, "against")))
-                + f", n={len(scores)}")
-        out.append(f"| {group} | " + " | ".join(cells) + " |")
-    return "\n".join(out)
+    def cell(at: list[dict[str, Any]]) -> str:
+        scores = np.array([[ours, theirs] for r in at for _, ours, theirs in r["matches"]], dtype=float)
+        return "; ".join(f"{what} {_mean_ci(scores[:, side])}" for side, what in ((0, "for"), (1, "against"))) \
+            + f", n={len(scores)}"
+
+    return _grid([r for r in read_rows(paths, levels) if r.get("matches")], cell)
 
 
 def _mean_ci(values: np.ndarray) -> str:
@@ -260,9 +309,14 @@ def main() -> None:
                       help="with --table: each configuration's goal difference by who kicked off")
     view.add_argument("--goals", action="store_true",
                       help="with --table: each configuration's goals for and against (rows that kept their matches)")
+    view.add_argument("--gap", nargs=2, action="append", metavar=("A", "B"),
+                      help="with --table: configuration A's pooled goal difference less B's (repeatable)")
     parser.add_argument("--reading", action="store_true", help="print the reader's report on the book and paraphrase")
     args = parser.parse_args()
     if args.table:
+        if args.gap:
+            print(gap_table(args.table, args.gap, args.levels))
+            return
         show = (kickoff_table if args.kickoff else goals_table if args.goals else pooled_table if args.pool
                 else table)
         print(show(args.table, args.levels))

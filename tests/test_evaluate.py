@@ -202,3 +202,27 @@ def test_the_goals_table_splits_the_goal_difference_into_goals_for_and_against(t
     half_for, half_against = Z95 * math.sqrt(2 / 3) / 2, Z95 * math.sqrt(2) / 2
     assert f"for 1.00 [{1 - half_for:.2f}, {1 + half_for:.2f}]" in lines[2]
     assert f"against 1.00 [{1 - half_against:.2f}, {1 + half_against:.2f}], n=4" in lines[2]
+
+
+def test_the_gap_is_the_difference_of_pooled_means_with_both_errors(tmp_path):
+    fe = load_benchmark("football_eval")
+    book = [_row("uri+override", [0, 1, -1, 2]) | {"level": "paper-hard"},
+            _row("uri-s1+override", [1, 1, 0, 2]) | {"level": "paper-hard"}]
+    rand = [_row("random+override", [-1, -2, 0, -1, -2, 0]) | {"level": "paper-hard"}]
+    a, b = fe.pooled(book), fe.pooled(rand)
+    g = fe.gap(a, b)
+    ha, hb = [(p["goal_diff_ci"][1] - p["goal_diff_ci"][0]) / 2 for p in (a, b)]
+    assert g["diff"] == pytest.approx(0.75 + 1.0)
+    assert g["diff_ci"] == pytest.approx([1.75 - math.hypot(ha, hb), 1.75 + math.hypot(ha, hb)])
+    assert g["apart"] == pytest.approx(a["goal_diff_ci"][0] - b["goal_diff_ci"][1])
+    # the runs' interval (t at 1 degree of freedom) is wide: it overlaps random's
+    assert g["apart_over_runs"] == pytest.approx(a["runs_ci"][0] - b["goal_diff_ci"][1]) and g["apart_over_runs"] < 0
+    assert "apart_over_runs" not in fe.gap(b, a) and fe.gap(b, a)["diff"] == pytest.approx(-1.75)
+
+    (tmp_path / "rows.jsonl").write_text("".join(json.dumps(r) + "\n" for r in book + rand))
+    lines = fe.gap_table([tmp_path / "rows.jsonl"], [["uri+override", "random+override"]]).splitlines()
+    assert lines[0] == "| A less B | paper-hard |"
+    assert lines[2].startswith(f"| uri+override less random+override | +1.75 [{g['diff_ci'][0]:+.2f}, ")
+    assert f"intervals apart by {g['apart']:.2f}, over runs overlap by {-g['apart_over_runs']:.2f} |" in lines[2]
+    with pytest.raises(SystemExit, match="no-book"):
+        fe.gap_table([tmp_path / "rows.jsonl"], [["uri+override", "uri-no-book+override"]])
