@@ -367,3 +367,19 @@ def test_off_ball_counts_only_their_ball_beyond_the_duel_and_names_each_movement
                                          "idle", "short_pass")] == [
         "to ball", "near", "across", "away", "away", "sprint", "idle", "other"]
     assert ob.shares([far, far], [a["right"], a["left"]])["to ball"] == 0.5
+
+
+def test_the_imagined_game_counts_goals_turnovers_and_what_follows_a_lost_ball():
+    ig = load_benchmark("imagined_game")
+
+    def st(owner, score=(0, 0)):
+        return {"ball_ownership": owner, "score": list(score)}
+
+    shot, idle = 12, 0
+    lost_then_conceded = [(st(1), shot, st(2)), (st(2), idle, st(2)), (st(2), idle, st(0, (0, 1)))]
+    lost_then_won = [(st(0), idle, st(1)), (st(1), idle, st(2)), (st(2), idle, st(1)), (st(1), shot, st(1, (1, 0)))]
+    lost_at_the_end = [(st(1), idle, st(2))]
+    t = ig.tallies([lost_then_conceded, lost_then_won, lost_at_the_end])
+    assert t["counts"] == {"steps": 8, "goals for": 1, "goals against": 1, "balls won": 2, "shots": 2,
+                           "balls lost": 3}
+    assert t["after_a_loss"] == {"goal against": 1, "won back": 1, "horizon": 1}
