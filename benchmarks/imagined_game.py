@@ -5,13 +5,16 @@ ball we lose within the rest of its trajectory (a goal against, the ball won bac
 GRF's side of the comparison is `benchmarks/override_split.py`'s output: spells of possession per match (one
 per ball we win) and goals for and against. A step is 1.8 s in both (sim_info: 3,000 steps a match).
 
-Usage: python benchmarks/imagined_game.py WORKSPACE ...
+Usage: python benchmarks/imagined_game.py [WORKSPACE ...] (bare: the football demo's default workspace,
+rehearsed first with `uri understand` and `uri rehearse football --preset demo` where it holds no imagined data)
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import subprocess
+import sys
 from collections import Counter
 from collections.abc import Iterable
 from pathlib import Path
@@ -64,10 +67,25 @@ def workspace_trajectories(workspace: Path) -> list[list[tuple[dict[str, Any], i
     return list(out.values())
 
 
+def demo_workspace() -> Path:
+    """The football demo's default workspace, understood and rehearsed here if it holds no imagined data."""
+    from flows.preflight import settings_for
+    from flows.rehearse import dataset_dir
+
+    settings = settings_for("football", "demo")
+    if not any(dataset_dir(settings).glob("batch-*.parquet")):
+        uri = Path(sys.executable).parent / "uri"
+        for stage in ("understand", "rehearse"):
+            subprocess.run([str(uri), stage, "football", "--preset", "demo"], check=True)
+    return settings.workspace
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("workspaces", nargs="+", type=Path)
+    parser.add_argument("workspaces", nargs="*", type=Path)
     args = parser.parse_args()
+    if not args.workspaces:
+        args.workspaces = [demo_workspace()]
     per = ("goals for", "goals against", "balls won", "balls lost", "shots")
     print("| workspace | trajectories | steps | " + " | ".join(f"{k} per match" for k in per) + " | "
           + " | ".join(f"after a loss: {k}" for k in AFTER_A_LOSS) + " |")
