@@ -1,12 +1,17 @@
-"""How the imagined football game compares with GRF's: over a workspace's imagined transitions, per 3,000
-steps (one match), the goals each side scores, the balls we win and lose, and our shots; and what follows a
-ball we lose within the rest of its trajectory (a goal against, the ball won back, or the horizon first).
+"""How the imagined football game compares with GRF's, step for step (3,000 steps a match in both): over a
+workspace's imagined transitions, and over matches played in GRF, per 3,000 steps the goals each side scores,
+the balls we win and lose, our shots, how often a player's zone changes (per player and step: the
+simulator moves every player with a direction one zone a step) and how often the ball's does; and what
+follows a ball we lose within the rest of its trajectory (a goal against, the ball won back, or the end
+first: an imagined trajectory's horizon, a GRF match's last step).
 
-GRF's side of the comparison is `benchmarks/override_split.py`'s output: spells of possession per match (one
-per ball we win) and goals for and against. A step is 1.8 s in both (sim_info: 3,000 steps a match).
+`--grf LEVEL --policy SPEC --games N` adds the matches (the development seeds from --first, which the
+evaluation table never plays; SPEC as football_eval.py's, `+override` included), the actions counted being
+those GRF played (the rule-based AI's where the override took over).
 
-Usage: python benchmarks/imagined_game.py [WORKSPACE ...] (bare: the football demo's default workspace,
-rehearsed first with `uri understand` and `uri rehearse football --preset demo` where it holds no imagined data)
+Usage: python benchmarks/imagined_game.py [WORKSPACE ...] [--grf paper-hard --policy random+override --games 2]
+(bare: the football demo's default workspace, rehearsed first with `uri understand` and `uri rehearse football
+--preset demo` where it holds no imagined data)
 """
 
 from __future__ import annotations
@@ -24,47 +29,69 @@ from envs.football import primitives as P
 from envs.football.state import MATCH_STEPS
 
 OURS, THEIRS = 1, 2
-AFTER_A_LOSS = ("goal against", "won back", "horizon")
+Transition = tuple[dict[str, Any], int, dict[str, Any]]
+AFTER_A_LOSS = ("goal against", "won back", "end")
 
 
-def tallies(trajectories: Iterable[list[tuple[dict[str, Any], int, dict[str, Any]]]]) -> dict[str, Any]:
-    """Counts over trajectories, each its (state, action, next state) in step order."""
+def tallies(trajectories: Iterable[list[Transition]]) -> dict[str, Any]:
+    """Counts over trajectories, each its (state, action, next state) in step order. A ball changes hands
+    when the team that owns it is not the one that owned it last: a pass in flight or a loose ball (owner 0)
+    between two of our touches is no loss, as GRF's ownership goes to 0 while a pass travels."""
     count: Counter[str] = Counter()
     after: Counter[str] = Counter()
     for steps in trajectories:
+        last = steps[0][0]["ball_ownership"] if steps else 0
         for i, (s, action, n) in enumerate(steps):
             count["steps"] += 1
+            count["player moves"] += sum(s[f"player_{p}"]["zone"] != n[f"player_{p}"]["zone"] for p in range(22))
+            count["ball moves"] += s["ball_zone"] != n["ball_zone"]
             count["goals for"] += n["score"][0] > s["score"][0]
             count["goals against"] += n["score"][1] > s["score"][1]
-            count["balls won"] += s["ball_ownership"] != OURS and n["ball_ownership"] == OURS
             count["shots"] += s["ball_ownership"] == OURS and action == P.ACTIONS["action_shot"]
-            if s["ball_ownership"] == OURS and n["ball_ownership"] == THEIRS:
-                count["balls lost"] += 1
-                after[_after_a_loss(steps[i + 1:])] += 1
+            owner = n["ball_ownership"]
+            if owner and last and owner != last:
+                count["balls won" if owner == OURS else "balls lost"] += 1
+                if owner == THEIRS:
+                    after[_after_a_loss(steps[i + 1:])] += 1
+            last = owner or last
     return {"counts": dict(count), "after_a_loss": {k: after[k] for k in AFTER_A_LOSS}}
 
 
-def _after_a_loss(rest: list[tuple[dict[str, Any], int, dict[str, Any]]]) -> str:
+def _after_a_loss(rest: list[Transition]) -> str:
     for s, _, n in rest:
         if n["score"][1] > s["score"][1]:
             return "goal against"
         if n["ball_ownership"] == OURS:
             return "won back"
-    return "horizon"
+    return "end"
 
 
-def workspace_trajectories(workspace: Path) -> list[list[tuple[dict[str, Any], int, dict[str, Any]]]]:
+def workspace_trajectories(workspace: Path) -> list[list[Transition]]:
     """The workspace's imagined trajectories (read_dataset orders them by trajectory and step)."""
     from flows.rehearse import dataset_dir
     from uri_core.rehearse.dataset import read_dataset
     from uri_core.settings import load_settings
 
     table = read_dataset(dataset_dir(load_settings(home=str(workspace))))
-    out: dict[str, list[tuple[dict[str, Any], int, dict[str, Any]]]] = {}
+    out: dict[str, list[Transition]] = {}
     for tid, state, action, nxt in zip(*(table.column(c).to_pylist() for c in
                                          ("trajectory_id", "state_json", "action", "next_state_json")), strict=True):
         out.setdefault(tid, []).append((json.loads(state), int(action), json.loads(nxt)))
     return list(out.values())
+
+
+def grf_trajectories(spec: str, level: str, games: int, first: int) -> list[list[Transition]]:
+    """Matches of player SPEC (`+override` for B.3's control) at `level`, seeds first, first + 1, ..."""
+    from envs.football.evaluate import play_one
+
+    name, _, flag = spec.partition("+")
+    if flag not in ("", "override"):
+        raise SystemExit(f"unknown player suffix {flag!r} in {spec!r}; only +override exists")
+    out: list[list[Transition]] = []
+    for seed in range(first, first + games):
+        out.append([])
+        play_one(name, level, seed, override=bool(flag), on_step=lambda s, a, n: out[-1].append((s, a, n)))
+    return out
 
 
 def demo_workspace() -> Path:
@@ -83,21 +110,31 @@ def demo_workspace() -> Path:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("workspaces", nargs="*", type=Path)
+    parser.add_argument("--grf", metavar="LEVEL", default=None, help="also matches in GRF at this level")
+    parser.add_argument("--policy", default="random+override", help="the player of those matches")
+    parser.add_argument("--games", type=int, default=2)
+    parser.add_argument("--first", type=int, default=91001, help="the first match's seed")
     args = parser.parse_args()
-    if not args.workspaces:
-        args.workspaces = [demo_workspace()]
+    sources = {f"imagined, {ws}": (lambda ws=ws: workspace_trajectories(ws)) for ws in args.workspaces}
+    if not args.workspaces and not args.grf:
+        sources = {f"imagined, {(ws := demo_workspace())}": lambda: workspace_trajectories(ws)}
+    if args.grf:
+        sources[f"GRF {args.grf}, {args.policy}"] = lambda: grf_trajectories(args.policy, args.grf, args.games,
+                                                                             args.first)
     per = ("goals for", "goals against", "balls won", "balls lost", "shots")
-    print("| workspace | trajectories | steps | " + " | ".join(f"{k} per match" for k in per) + " | "
+    print("| trajectories of | n | steps | " + " | ".join(f"{k} per match" for k in per)
+          + " | a player's zone changes per step | the ball's zone changes per step | "
           + " | ".join(f"after a loss: {k}" for k in AFTER_A_LOSS) + " |")
-    print("|---|---|---|" + "---|" * (len(per) + len(AFTER_A_LOSS)))
-    for ws in args.workspaces:
-        trajectories = workspace_trajectories(ws)
+    print("|---|---|---|" + "---|" * (len(per) + 2 + len(AFTER_A_LOSS)))
+    for name, load in sources.items():
+        trajectories = load()
         t = tallies(trajectories)
-        c, lost = t["counts"], max(t["counts"].get("balls lost", 0), 1)
-        scale = MATCH_STEPS / max(c["steps"], 1)
-        print(f"| {ws} | {len(trajectories)} | {c['steps']} | "
-              + " | ".join(f"{c.get(k, 0) * scale:.1f}" for k in per) + " | "
-              + " | ".join(f"{t['after_a_loss'][k]} ({t['after_a_loss'][k] / lost:.2f})" for k in AFTER_A_LOSS) + " |")
+        c, lost, steps = t["counts"], max(t["counts"].get("balls lost", 0), 1), max(t["counts"]["steps"], 1)
+        print(f"| {name} | {len(trajectories)} | {c['steps']} | "
+              + " | ".join(f"{c.get(k, 0) * MATCH_STEPS / steps:.1f}" for k in per)
+              + f" | {c['player moves'] / 22 / steps:.3f} | {c['ball moves'] / steps:.3f} | "
+              + " | ".join(f"{t['after_a_loss'][k]} ({t['after_a_loss'][k] / lost:.2f})" for k in AFTER_A_LOSS) + " |",
+              flush=True)
 
 
 if __name__ == "__main__":

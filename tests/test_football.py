@@ -372,14 +372,17 @@ def test_off_ball_counts_only_their_ball_beyond_the_duel_and_names_each_movement
 def test_the_imagined_game_counts_goals_turnovers_and_what_follows_a_lost_ball():
     ig = load_benchmark("imagined_game")
 
-    def st(owner, score=(0, 0)):
-        return {"ball_ownership": owner, "score": list(score)}
+    def st(owner, score=(0, 0), ball=(10, 6), moved=False):
+        players = {f"player_{p}": {"zone": [2 + moved, 6] if p == 3 else [5, 5]} for p in range(22)}
+        return {"ball_ownership": owner, "score": list(score), "ball_zone": list(ball), **players}
 
     shot, idle = 12, 0
-    lost_then_conceded = [(st(1), shot, st(2)), (st(2), idle, st(2)), (st(2), idle, st(0, (0, 1)))]
-    lost_then_won = [(st(0), idle, st(1)), (st(1), idle, st(2)), (st(2), idle, st(1)), (st(1), shot, st(1, (1, 0)))]
-    lost_at_the_end = [(st(1), idle, st(2))]
-    t = ig.tallies([lost_then_conceded, lost_then_won, lost_at_the_end])
-    assert t["counts"] == {"steps": 8, "goals for": 1, "goals against": 1, "balls won": 2, "shots": 2,
-                           "balls lost": 3}
-    assert t["after_a_loss"] == {"goal against": 1, "won back": 1, "horizon": 1}
+    lost_then_conceded = [(st(1), shot, st(2, ball=(11, 6))), (st(2), idle, st(2)), (st(2), idle, st(0, (0, 1)))]
+    # the ball's first owner is no ball won; 2 -> 1 is; a pass in flight (owner 0) between our touches is no loss
+    lost_then_won = [(st(0), idle, st(1, moved=True)), (st(1), idle, st(2)), (st(2), idle, st(1)),
+                     (st(1), 11, st(0)), (st(0), idle, st(1)), (st(1), shot, st(1, (1, 0)))]
+    lost_via_a_loose_ball = [(st(1), idle, st(0)), (st(0), idle, st(2))]
+    t = ig.tallies([lost_then_conceded, lost_then_won, lost_via_a_loose_ball])
+    assert t["counts"] == {"steps": 11, "player moves": 1, "ball moves": 1, "goals for": 1, "goals against": 1,
+                           "balls won": 1, "shots": 2, "balls lost": 3}
+    assert t["after_a_loss"] == {"goal against": 1, "won back": 1, "end": 1}

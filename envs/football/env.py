@@ -4,7 +4,8 @@ GRF's own gym wrappers break under gym 0.26, so this wraps `gfootball.env.footba
 directly. The learner is the left team's active player; the right team is GRF's built-in AI at the
 scenario's difficulty, or at `difficulty` when given. Observations are the imaginary state's vector;
 `info` carries the state dict ("state"), GRF's raw observation ("raw"), at the end the "outcome" ("win",
-"draw", "loss" by the score), and with `override=True` the number of steps the rule-based AI took over
+"draw", "loss" by the score), the action GRF played ("action": the player's, or the rule-based AI's where
+the override took over), and with `override=True` the number of steps the rule-based AI took over
 ("overridden"): appendix B.3's low-level control, see rules.overrides (the env tracks the side that owned
 the ball last, so a loose ball between our own touches stays the player's). `override` may also be a
 predicate over the state dict and that side, called once per step, for a diagnostic variant of that
@@ -108,6 +109,7 @@ class GRFEnv(gymnasium.Env):
         raw, reward, done, gf_info = self._env.step(int(action))
         self._steps += 1
         obs, info = self._observe(raw)
+        info["action"] = int(action)
         info["score_reward"] = float(gf_info.get("score_reward", reward))
         truncated = self.max_steps is not None and self._steps >= self.max_steps and not done
         if self.override:

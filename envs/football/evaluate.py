@@ -61,10 +61,11 @@ def load_football_player(spec: str, **deps: Any) -> Opponent:
 
 
 def play_one(spec: str | Opponent, level: str, seed: int, override: bool | Callable[[dict[str, Any], int], bool] = False,
-             max_steps: int | None = None) -> dict[str, Any]:
+             max_steps: int | None = None,
+             on_step: Callable[[dict[str, Any], int, dict[str, Any]], None] | None = None) -> dict[str, Any]:
     """One match of player `spec` (a baseline name, a policy path or a player) at `level`; its score.
     `override`: B.3's control on or off, or in its place a predicate over the state and the side that owned
-    the ball last (see GRFEnv)."""
+    the ball last (see GRFEnv). `on_step(state, action played, next state)` is called after every step."""
     from envs.football import FootballDomain
     from envs.football.rules import RuleBasedAI
 
@@ -79,7 +80,10 @@ def play_one(spec: str | Opponent, level: str, seed: int, override: bool | Calla
                 # the rule-based AI plays from GRF's exact coordinates where it has them
                 action = player.act_raw(info["raw"], rng) if isinstance(player, RuleBasedAI) \
                     else player.act(info["state"], rng)
+                state = info["state"]
                 _, _, term, trunc, info = env.step(action)
+                if on_step is not None:
+                    on_step(state, info["action"], info["state"])
                 done = term or trunc
     finally:
         env.close()
