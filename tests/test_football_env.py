@@ -110,12 +110,14 @@ def test_an_override_predicate_replaces_b3_and_sees_each_state_once():
     env = FootballDomain().make_env("paper-easy", max_steps=12, override=every_other_step)
     try:
         _, info = env.reset(seed=5)
-        states = []
+        states, played = [], []
         for _ in range(12):
             states.append(info["state"])
             _, _, term, trunc, info = env.step(0)
+            played.append(info["action"])
         assert seen == states                       # the state each step acted on, once, in order
         assert info["overridden"] == 6              # the kick-off's set piece alone does not count
+        assert played[0::2] == [0] * 6 and all(0 <= a < S.N_ACTIONS for a in played[1::2])  # what GRF played
     finally:
         env.close()
 
@@ -131,6 +133,16 @@ def test_evaluate_football_reports_goal_difference_with_intervals():
     assert sum(ours - theirs for _, ours, theirs in r.scores) / 2 == pytest.approx(r.extra["goal_diff"])
     with pytest.raises(ValueError, match="unknown level"):
         evaluate_football("random", "paper-impossible", games=1)
+
+
+def test_play_one_hands_every_step_to_on_step():
+    from envs.football.evaluate import play_one
+
+    steps = []
+    r = play_one("random", "paper-easy", 4, max_steps=15, on_step=lambda s, a, n: steps.append((s, a, n)))
+    assert len(steps) == r["steps"] == 15
+    assert all(nxt is state for (_, _, nxt), (state, _, _) in zip(steps[:-1], steps[1:], strict=True))  # one chain
+    assert all(0 <= a < S.N_ACTIONS for _, a, _ in steps) and steps[-1][2]["score"] == [r["left"], r["right"]]
 
 
 def _alive(pid: int) -> bool:
