@@ -70,7 +70,7 @@ bench: setup setup-football
 		echo "== $$f"; $(BIN)/python $$f || exit 1; done
 
 bench-football: setup setup-football
-	mkdir -p runs && $(BIN)/python benchmarks/football_eval.py --out runs/football-eval.jsonl
+	mkdir -p runs && $(BIN)/python benchmarks/football_eval.py --out runs/football-eval-$$(date +%Y%m%d-%H%M%S).jsonl
 
 ui: setup
 	$(BIN)/prefect server start --host 127.0.0.1 --port 4200

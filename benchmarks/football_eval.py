@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from envs.football import LEVELS
-from envs.football.evaluate import evaluate_football
+from envs.football.evaluate import evaluate_football, player_spec
 from uri_core.evaluate import Z95, mean_half_width
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -202,14 +202,15 @@ def pooled_table(paths: list[Path], levels: list[str] | None = None) -> str:
 
 def gap(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
     """Configuration a's pooled goal difference (`pooled`) less b's: the difference with its 95% interval
-    (normal, over matches: the two standard errors combined), and how far apart the two configurations' own
+    (normal, over matches: the two standard errors combined, so the spread between training runs is not in
+    it), and how far apart the two configurations' own
     95% intervals are (negative: they overlap by that much), over matches and, where a has several training
     runs, a's interval over runs against b's (its interval over runs too where it has one)."""
     diff = a["goal_diff"] - b["goal_diff"]
     half = math.hypot(*((p["goal_diff_ci"][1] - p["goal_diff_ci"][0]) / 2 for p in (a, b)))
 
     def apart(x: list[float], y: list[float]) -> float:
-        return max(x[0] - y[1], y[0] - x[1])
+        return max(x[0], y[0]) - min(x[1], y[1])
 
     out = {"diff": diff, "diff_ci": [diff - half, diff + half], "apart": apart(a["goal_diff_ci"], b["goal_diff_ci"])}
     if "runs_ci" in a:
@@ -313,6 +314,8 @@ def main() -> None:
                       help="with --table: configuration A's pooled goal difference less B's (repeatable)")
     parser.add_argument("--reading", action="store_true", help="print the reader's report on the book and paraphrase")
     args = parser.parse_args()
+    if not args.table and (args.pool or args.kickoff or args.goals or args.gap):
+        parser.error("--pool, --kickoff, --goals and --gap read kept rows: give them with --table FILE ...")
     if args.table:
         if args.gap:
             print(gap_table(args.table, args.gap, args.levels))
@@ -334,14 +337,12 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as workspace:
         for entry in args.players:
             label, _, spec = entry.rpartition("=")
-            name, _, flag = spec.partition("+")
-            if flag not in ("", "override"):
-                raise SystemExit(f"unknown player suffix {flag!r} in {spec!r}; only +override exists")
+            name, override = player_spec(spec)
             label = label or spec
             deps = _deps(name, workspace)
             for level in args.levels:
                 r = evaluate_football(name, level, args.games, seed=args.seed, workers=args.workers,
-                                      override=bool(flag), max_steps=args.max_steps, **deps)
+                                      override=override, max_steps=args.max_steps, **deps)
                 e = r.extra
                 shown = label if len(label) <= 33 else "..." + label[-30:]
                 print(f"{shown:<34}{level:<14}{r.games:>6}{r.win:>6.2f}  [{r.win_ci[0]:.2f}, {r.win_ci[1]:.2f}]"

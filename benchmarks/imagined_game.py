@@ -6,8 +6,8 @@ follows a ball we lose within the rest of its trajectory (a goal against, the ba
 first: an imagined trajectory's horizon, a GRF match's last step).
 
 `--grf LEVEL --policy SPEC --games N` adds the matches (the development seeds from --first, which the
-evaluation table never plays; SPEC as football_eval.py's, `+override` included), the actions counted being
-those GRF played (the rule-based AI's where the override took over).
+evaluation table never plays; SPEC a baseline's name or a policy's path, `+override` for B.3's control), the
+actions counted being those GRF played (the rule-based AI's where the override took over).
 
 Usage: python benchmarks/imagined_game.py [WORKSPACE ...] [--grf paper-hard --policy random+override --games 2]
 (bare: the football demo's default workspace, rehearsed first with `uri understand` and `uri rehearse football
@@ -36,7 +36,8 @@ AFTER_A_LOSS = ("goal against", "won back", "end")
 def tallies(trajectories: Iterable[list[Transition]]) -> dict[str, Any]:
     """Counts over trajectories, each its (state, action, next state) in step order. A ball changes hands
     when the team that owns it is not the one that owned it last: a pass in flight or a loose ball (owner 0)
-    between two of our touches is no loss, as GRF's ownership goes to 0 while a pass travels."""
+    between two of our touches is no loss, as GRF's ownership goes to 0 while a pass travels; the restart
+    after a goal is no ball won or lost."""
     count: Counter[str] = Counter()
     after: Counter[str] = Counter()
     for steps in trajectories:
@@ -49,6 +50,9 @@ def tallies(trajectories: Iterable[list[Transition]]) -> dict[str, Any]:
             count["goals against"] += n["score"][1] > s["score"][1]
             count["shots"] += s["ball_ownership"] == OURS and action == P.ACTIONS["action_shot"]
             owner = n["ball_ownership"]
+            if n["score"] != s["score"]:
+                last = owner                    # the restart's owner, if any, owned it first
+                continue
             if owner and last and owner != last:
                 count["balls won" if owner == OURS else "balls lost"] += 1
                 if owner == THEIRS:
@@ -82,15 +86,13 @@ def workspace_trajectories(workspace: Path) -> list[list[Transition]]:
 
 def grf_trajectories(spec: str, level: str, games: int, first: int) -> list[list[Transition]]:
     """Matches of player SPEC (`+override` for B.3's control) at `level`, seeds first, first + 1, ..."""
-    from envs.football.evaluate import play_one
+    from envs.football.evaluate import play_one, player_spec
 
-    name, _, flag = spec.partition("+")
-    if flag not in ("", "override"):
-        raise SystemExit(f"unknown player suffix {flag!r} in {spec!r}; only +override exists")
+    name, override = player_spec(spec)
     out: list[list[Transition]] = []
     for seed in range(first, first + games):
         out.append([])
-        play_one(name, level, seed, override=bool(flag), on_step=lambda s, a, n: out[-1].append((s, a, n)))
+        play_one(name, level, seed, override=override, on_step=lambda s, a, n: out[-1].append((s, a, n)))
     return out
 
 
@@ -115,6 +117,8 @@ def main() -> None:
     parser.add_argument("--games", type=int, default=2)
     parser.add_argument("--first", type=int, default=91001, help="the first match's seed")
     args = parser.parse_args()
+    if args.games < 1:
+        parser.error(f"--games must be at least 1, got {args.games}")
     sources = {f"imagined, {ws}": (lambda ws=ws: workspace_trajectories(ws)) for ws in args.workspaces}
     if not args.workspaces and not args.grf:
         sources = {f"imagined, {(ws := demo_workspace())}": lambda: workspace_trajectories(ws)}

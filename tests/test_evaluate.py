@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import statistics
 
 import numpy as np
 import pytest
@@ -206,23 +207,28 @@ def test_the_goals_table_splits_the_goal_difference_into_goals_for_and_against(t
 
 def test_the_gap_is_the_difference_of_pooled_means_with_both_errors(tmp_path):
     fe = load_benchmark("football_eval")
-    book = [_row("uri+override", [0, 1, -1, 2]) | {"level": "paper-hard"},
-            _row("uri-s1+override", [1, 1, 0, 2]) | {"level": "paper-hard"}]
-    rand = [_row("random+override", [-1, -2, 0, -1, -2, 0]) | {"level": "paper-hard"}]
+    matches_a, matches_b = [0, 1, -1, 2, 1, 1, 0, 2], [-1, -2, 0, -1, -2, 0]
+    book = [_row("uri+override", matches_a[:4]) | {"level": "paper-hard"},
+            _row("uri-s1+override", matches_a[4:]) | {"level": "paper-hard"}]
+    rand = [_row("random+override", matches_b) | {"level": "paper-hard"}]
     a, b = fe.pooled(book), fe.pooled(rand)
     g = fe.gap(a, b)
-    ha, hb = [(p["goal_diff_ci"][1] - p["goal_diff_ci"][0]) / 2 for p in (a, b)]
+    half = Z95 * math.sqrt(statistics.variance(matches_a) / 8 + statistics.variance(matches_b) / 6)
     assert g["diff"] == pytest.approx(0.75 + 1.0)
-    assert g["diff_ci"] == pytest.approx([1.75 - math.hypot(ha, hb), 1.75 + math.hypot(ha, hb)])
-    assert g["apart"] == pytest.approx(a["goal_diff_ci"][0] - b["goal_diff_ci"][1])
-    # the runs' interval (t at 1 degree of freedom) is wide: it overlaps random's
-    assert g["apart_over_runs"] == pytest.approx(a["runs_ci"][0] - b["goal_diff_ci"][1]) and g["apart_over_runs"] < 0
-    assert "apart_over_runs" not in fe.gap(b, a) and fe.gap(b, a)["diff"] == pytest.approx(-1.75)
+    assert g["diff_ci"] == pytest.approx([1.75 - half, 1.75 + half])
+    assert g["apart"] == pytest.approx(a["goal_diff_ci"][0] - b["goal_diff_ci"][1]) and g["apart"] > 0
+    # the runs' interval (t at 1 degree of freedom, runs +0.50 and +1.00) holds random's whole interval:
+    # they overlap by the width of random's
+    assert a["runs_ci"][0] < b["goal_diff_ci"][0] and b["goal_diff_ci"][1] < a["runs_ci"][1]
+    assert g["apart_over_runs"] == pytest.approx(b["goal_diff_ci"][0] - b["goal_diff_ci"][1])
+    reverse = fe.gap(b, a)
+    assert "apart_over_runs" not in reverse and reverse["diff"] == pytest.approx(-1.75)
+    assert reverse["apart"] == pytest.approx(g["apart"])     # apart is symmetric
 
     (tmp_path / "rows.jsonl").write_text("".join(json.dumps(r) + "\n" for r in book + rand))
     lines = fe.gap_table([tmp_path / "rows.jsonl"], [["uri+override", "random+override"]]).splitlines()
     assert lines[0] == "| A less B | paper-hard |"
-    assert lines[2].startswith(f"| uri+override less random+override | +1.75 [{g['diff_ci'][0]:+.2f}, ")
+    assert lines[2].startswith(f"| uri+override less random+override | +1.75 [{1.75 - half:+.2f}, ")
     assert f"intervals apart by {g['apart']:.2f}, over runs overlap by {-g['apart_over_runs']:.2f} |" in lines[2]
     with pytest.raises(SystemExit, match="no-book"):
         fe.gap_table([tmp_path / "rows.jsonl"], [["uri+override", "uri-no-book+override"]])

@@ -382,7 +382,10 @@ def test_the_imagined_game_counts_goals_turnovers_and_what_follows_a_lost_ball()
     lost_then_won = [(st(0), idle, st(1, moved=True)), (st(1), idle, st(2)), (st(2), idle, st(1)),
                      (st(1), 11, st(0)), (st(0), idle, st(1)), (st(1), shot, st(1, (1, 0)))]
     lost_via_a_loose_ball = [(st(1), idle, st(0)), (st(0), idle, st(2))]
-    t = ig.tallies([lost_then_conceded, lost_then_won, lost_via_a_loose_ball])
-    assert t["counts"] == {"steps": 11, "player moves": 1, "ball moves": 1, "goals for": 1, "goals against": 1,
-                           "balls won": 1, "shots": 2, "balls lost": 3}
+    # a goal's restart is no ball won: they kick off after ours, and our next touch wins the ball
+    kick_off_after_a_goal = [(st(1), shot, st(2, (1, 0))), (st(2, (1, 0)), idle, st(2, (1, 0))),
+                             (st(2, (1, 0)), idle, st(1, (1, 0)))]
+    t = ig.tallies([lost_then_conceded, lost_then_won, lost_via_a_loose_ball, kick_off_after_a_goal])
+    assert t["counts"] == {"steps": 14, "player moves": 1, "ball moves": 1, "goals for": 2, "goals against": 1,
+                           "balls won": 2, "shots": 3, "balls lost": 3}
     assert t["after_a_loss"] == {"goal against": 1, "won back": 1, "end": 1}

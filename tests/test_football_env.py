@@ -117,7 +117,8 @@ def test_an_override_predicate_replaces_b3_and_sees_each_state_once():
             played.append(info["action"])
         assert seen == states                       # the state each step acted on, once, in order
         assert info["overridden"] == 6              # the kick-off's set piece alone does not count
-        assert played[0::2] == [0] * 6 and all(0 <= a < S.N_ACTIONS for a in played[1::2])  # what GRF played
+        # what GRF played: the idle asked for, and the rule-based AI's own actions where it took over
+        assert played[0::2] == [0] * 6 and any(played[1::2]) and all(0 <= a < S.N_ACTIONS for a in played)
     finally:
         env.close()
 

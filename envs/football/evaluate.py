@@ -60,12 +60,21 @@ def load_football_player(spec: str, **deps: Any) -> Opponent:
     return load_player(domain, spec)
 
 
+def player_spec(spec: str) -> tuple[str, bool]:
+    """A player as the benchmarks name it, `NAME` or `NAME+override`: the name, and whether B.3's control is on."""
+    name, _, flag = spec.partition("+")
+    if flag not in ("", "override"):
+        raise ValueError(f"unknown player suffix {flag!r} in {spec!r}; only +override exists")
+    return name, bool(flag)
+
+
 def play_one(spec: str | Opponent, level: str, seed: int, override: bool | Callable[[dict[str, Any], int], bool] = False,
              max_steps: int | None = None,
              on_step: Callable[[dict[str, Any], int, dict[str, Any]], None] | None = None) -> dict[str, Any]:
     """One match of player `spec` (a baseline name, a policy path or a player) at `level`; its score.
     `override`: B.3's control on or off, or in its place a predicate over the state and the side that owned
-    the ball last (see GRFEnv). `on_step(state, action played, next state)` is called after every step."""
+    the ball last (see GRFEnv). `on_step(state, action played, next state)` is called after every step; it must
+not change the states, which the player and the override go on to read."""
     from envs.football import FootballDomain
     from envs.football.rules import RuleBasedAI
 
