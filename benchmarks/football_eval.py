@@ -203,9 +203,9 @@ def pooled_table(paths: list[Path], levels: list[str] | None = None) -> str:
 def gap(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
     """Configuration a's pooled goal difference (`pooled`) less b's: the difference with its 95% interval
     (normal, over matches: the two standard errors combined, so the spread between training runs is not in
-    it), and how far apart the two configurations' own
-    95% intervals are (negative: they overlap by that much), over matches and, where a has several training
-    runs, a's interval over runs against b's (its interval over runs too where it has one)."""
+    it), and how far apart the two configurations' own 95% intervals are (negative: they overlap by that
+    much), over matches and, where a has several training runs, a's interval over runs against b's (its
+    interval over runs too where it has one)."""
     diff = a["goal_diff"] - b["goal_diff"]
     half = math.hypot(*((p["goal_diff_ci"][1] - p["goal_diff_ci"][0]) / 2 for p in (a, b)))
 

@@ -22,10 +22,12 @@ import subprocess
 import sys
 from collections import Counter
 from collections.abc import Iterable
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 from envs.football import primitives as P
+from envs.football.rules import touched_last
 from envs.football.state import MATCH_STEPS
 
 OURS, THEIRS = 1, 2
@@ -57,7 +59,7 @@ def tallies(trajectories: Iterable[list[Transition]]) -> dict[str, Any]:
                 count["balls won" if owner == OURS else "balls lost"] += 1
                 if owner == THEIRS:
                     after[_after_a_loss(steps[i + 1:])] += 1
-            last = owner or last
+            last = touched_last(last, n)
     return {"counts": dict(count), "after_a_loss": {k: after[k] for k in AFTER_A_LOSS}}
 
 
@@ -119,12 +121,11 @@ def main() -> None:
     args = parser.parse_args()
     if args.games < 1:
         parser.error(f"--games must be at least 1, got {args.games}")
-    sources = {f"imagined, {ws}": (lambda ws=ws: workspace_trajectories(ws)) for ws in args.workspaces}
-    if not args.workspaces and not args.grf:
-        sources = {f"imagined, {(ws := demo_workspace())}": lambda: workspace_trajectories(ws)}
+    workspaces = args.workspaces or ([] if args.grf else [demo_workspace()])
+    sources = {f"imagined, {ws}": partial(workspace_trajectories, ws) for ws in workspaces}
     if args.grf:
-        sources[f"GRF {args.grf}, {args.policy}"] = lambda: grf_trajectories(args.policy, args.grf, args.games,
-                                                                             args.first)
+        sources[f"GRF {args.grf}, {args.policy}"] = partial(grf_trajectories, args.policy, args.grf, args.games,
+                                                            args.first)
     per = ("goals for", "goals against", "balls won", "balls lost", "shots")
     print("| trajectories of | n | steps | " + " | ".join(f"{k} per match" for k in per)
           + " | a player's zone changes per step | the ball's zone changes per step | "

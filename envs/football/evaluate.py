@@ -73,8 +73,8 @@ def play_one(spec: str | Opponent, level: str, seed: int, override: bool | Calla
              on_step: Callable[[dict[str, Any], int, dict[str, Any]], None] | None = None) -> dict[str, Any]:
     """One match of player `spec` (a baseline name, a policy path or a player) at `level`; its score.
     `override`: B.3's control on or off, or in its place a predicate over the state and the side that owned
-    the ball last (see GRFEnv). `on_step(state, action played, next state)` is called after every step; it must
-not change the states, which the player and the override go on to read."""
+    the ball last (see GRFEnv). `on_step(state, action played, next state)` is called after every step; it
+    must not change the states, which the player and the override go on to read."""
     from envs.football import FootballDomain
     from envs.football.rules import RuleBasedAI
 
