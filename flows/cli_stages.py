@@ -184,7 +184,10 @@ def introspect(domain: str = DOMAIN, preset: str = PRESET, workspace: str = WORK
     s = _checked(domain, preset, None, workspace, book)
     from flows.introspect import introspect_flow
 
-    emit(_run("introspect", s, introspect_flow, domain, preset, None, str(s.workspace)), as_json)
+    result = _run("introspect", s, introspect_flow, domain, preset, None, str(s.workspace))
+    if result.get("warnings"):
+        console.print(f"[yellow]warning[/yellow]: {'; '.join(result['warnings'])}", soft_wrap=True)
+    emit(result, as_json)
 
 
 STAGE_COLUMNS = ("calls", "cache_hits", "reasks", "never_valid", "tokens", "seconds")

@@ -89,28 +89,6 @@ def plot_evaluation(rows: list[dict[str, Any]], path: Path) -> None:
     plt.close(fig)
 
 
-def real_states(domain: Any, player_name: str, n: int, seed: int) -> list[dict[str, Any]]:
-    """States where the learner is to move, from `player_name` playing itself in the real environment."""
-    import numpy as np
-
-    factories = domain.opponents()
-    player, opponent = factories[player_name](), factories[player_name]()
-    env = domain.make_env(opponent=opponent)
-    rng = np.random.default_rng(seed)
-    states: list[dict[str, Any]] = []
-    game = 0
-    while len(states) < n:
-        _, info = env.reset(seed=seed + game)
-        game += 1
-        done = False
-        while not done and len(states) < n:
-            states.append(info["state"])
-            _, _, terminated, truncated, info = env.step(player.act(info["state"], rng))
-            done = terminated or truncated
-    env.close()
-    return states
-
-
 def plot_tsne(imaginary: Any, uncertainty: Any, real: Any, path: Path, seed: int = 0, max_points: int = 1500) -> None:
     """Paper figure 6: imaginary states (split at the median uncertainty) beside real states, by t-SNE."""
     import numpy as np

@@ -162,7 +162,7 @@ def test_dynamics_and_reward():
     assert reward == 1.0                                          # advanced with the ball, as the knowledge rewards
     assert _ask("reward", "reward", knowledge="", observation="", state_json=json.dumps(st), action="5",
                 next_state_json=json.dumps(nxt))["reward"] == 0.0  # no reward knowledge: no reward
-    noisy = SimSettings(dynamics_error_rate=1.0)
+    noisy = SimSettings(dynamics_error_rate=1.0, covered_error_scale=1.0)
     errors = 0
     for s in range(20):
         a = _ask("dynamics", "dynamics", sim=noisy, seed=s, knowledge="", observation="",

@@ -359,7 +359,7 @@ def test_dynamics_answers_are_valid_next_states_and_errors_are_injected():
         D.check_next_state(state, action, answer["next_state"])
     wrong = 0
     for i, state in enumerate(states[:20]):
-        answer = ask("dynamics", "dynamics", seed=i, sim=SimSettings(dynamics_error_rate=1.0), knowledge=book,
+        answer = ask("dynamics", "dynamics", seed=i, sim=SimSettings(dynamics_error_rate=1.0, covered_error_scale=1.0), knowledge=book,
                      observation="", state_json=state, action="5")
         try:
             D.check_next_state(state, 5, answer["next_state"])

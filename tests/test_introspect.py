@@ -17,6 +17,7 @@ from uri_core.introspect import (
     uncertainties,
 )
 from uri_core.introspect.ciql import build_dataset
+from uri_core.introspect.penalty import penalty_weights
 from uri_core.introspect.policy import PolicyNet
 from uri_core.settings import IntrospectSettings
 
@@ -80,6 +81,139 @@ def test_uncertainty_stays_at_the_noise_level_however_long_the_fit():
     assert 0.7 * noise_t < np.median(r_t) < 1.3 * noise_t
     assert 0.007 < np.median(r_r) < 0.013
     assert (ens.min_logstd < ens.max_logstd).all()
+
+
+def _heteroscedastic(rng: np.random.Generator, n: int, noisy_share: float = 0.4):
+    """Board-like data: 6 binary dims that the action sets, 4 continuous ones that drift, a reward from both. In
+    the rows whose state lies in the noisy region (obs[:, 6] above a threshold, `noisy_share` of the rows) the next
+    state and the reward carry noise 30 times the clean rows'. The ensemble sees only (s, a)."""
+    dim, n_actions = 10, 6
+    obs = np.zeros((n, dim), np.float32)
+    obs[:, :6] = rng.integers(0, 2, (n, 6))
+    obs[:, 6:] = rng.random((n, 4))
+    act = rng.integers(0, n_actions, n)
+    nxt = obs.copy()
+    nxt[np.arange(n), act] = 1.0
+    nxt[:, 6:] += 0.1 * obs[:, 7:8]
+    rew = (obs[:, 6] - obs[:, 7] + nxt[:, :6].sum(1) / 6).astype(np.float32)
+    noisy = obs[:, 6] > 1 - noisy_share
+    scale = np.where(noisy, 0.3, 0.01).astype(np.float32)
+    nxt[:, 6:] += rng.normal(0, 1, (n, 4)).astype(np.float32) * scale[:, None]
+    rew += rng.normal(0, 1, n).astype(np.float32) * scale
+    return obs, act, nxt, rew, noisy, n_actions
+
+
+@pytest.mark.parametrize("n, members", [(6500, 5), pytest.param(14650, 20, marks=pytest.mark.slow)])
+def test_the_ensemble_ranks_planted_noisy_rows_on_training_and_fresh_rows(n, members):
+    """The demo's and the paper's length of Tic-Tac-Toe data (6,500 and 14,650 rows)."""
+    from uri_core.introspect.diagnostics import auc
+
+    rng = np.random.default_rng(3)
+    obs, act, nxt, rew, noisy, n_actions = _heteroscedastic(rng, n)
+    cfg = IntrospectSettings(n_ens=members, ens_hidden=64, ens_epochs=40, batch_size=256)
+    ens = fit_ensemble(obs, act, nxt, rew, n_actions, cfg, seed=0)
+    r_t, r_r = uncertainties(ens, obs, act)
+    assert auc(r_t, noisy) >= 0.9 and auc(r_r, noisy) >= 0.9
+    f_obs, f_act, _, _, f_noisy, _ = _heteroscedastic(np.random.default_rng(4), 3000)
+    f_t, f_r = uncertainties(ens, f_obs, f_act)
+    assert auc(f_t, f_noisy) >= 0.9 and auc(f_r, f_noisy) >= 0.9
+    assert (ens.min_logstd < ens.max_logstd).all()
+    log = ens.fit_log
+    assert log.holdout_rows == 1000 and len(log.elites) == round(members * 5 / 7)
+
+
+def test_bounds_stay_ordered_where_the_reward_never_varies_much():
+    """The reward is almost deterministic: the likelihood pulls its log std far down (at paper length the
+    bounds of the old parametrisation crossed, min +0.009 above max -6.4, and R_R was one value on every row)."""
+    rng = np.random.default_rng(0)
+    n = 3000
+    obs = rng.random((n, 3)).astype(np.float32)
+    act = rng.integers(0, 2, n)
+    rew = (1e-4 * rng.normal(size=n)).astype(np.float32)
+    cfg = IntrospectSettings(n_ens=3, ens_hidden=32, ens_epochs=60, ens_patience=60, batch_size=256, ens_lr=3e-3)
+    ens = fit_ensemble(obs, act, obs + 0.1, rew, 2, cfg, seed=0)
+    assert (ens.bound_gaps() > 0).all() and (ens.min_logstd < ens.max_logstd).all()
+    _, r_r = uncertainties(ens, obs, act)
+    assert np.all(r_r > 0)
+
+
+def test_a_constant_target_dim_is_masked_and_reported_as_zero():
+    rng = np.random.default_rng(0)
+    obs = rng.random((800, 3)).astype(np.float32)
+    act = rng.integers(0, 2, 800)
+    nxt = obs.copy()
+    nxt[:, 0] += 0.5 + rng.normal(0, 0.05, 800).astype(np.float32)   # dims 1 and 2 never change
+    cfg = IntrospectSettings(n_ens=2, ens_hidden=16, ens_epochs=5, batch_size=128)
+    ens = fit_ensemble(obs, act, nxt, obs[:, 0], 2, cfg, seed=0)
+    assert ens.mask.tolist() == [1.0, 0.0, 0.0, 1.0] and ens.fit_log.masked_outputs == 2
+    mean, std = ens.predict(obs[:50], act[:50])
+    assert np.all(std[..., 1:3] == 0) and np.all(std[..., 0] > 0)
+    np.testing.assert_allclose(mean[..., 1:3], np.broadcast_to(obs[:50, 1:3], mean[..., 1:3].shape), atol=1e-6)
+    r_t, _ = uncertainties(ens, obs, act)
+    np.testing.assert_allclose(r_t, std_norm_of_dim0(ens, obs, act), rtol=1e-5)
+
+
+def std_norm_of_dim0(ens, obs, act):
+    _, std = ens.predict(obs, act)
+    return std[ens.elites.numpy(), :, 0].max(axis=0)
+
+
+def test_a_member_that_breaks_sets_nothing():
+    """Elites are chosen on held-out rows: a member whose predictions went wild is left out, and R is the max over
+    the elites only. Without elites it would set R on every row."""
+    from uri_core.introspect.ensemble import select_elites
+
+    rng = np.random.default_rng(0)
+    obs, act, nxt, rew, _, n_actions = _heteroscedastic(rng, 2000)
+    cfg = IntrospectSettings(n_ens=4, n_elites=3, ens_hidden=32, ens_epochs=10, batch_size=256)
+    ens = fit_ensemble(obs, act, nxt, rew, n_actions, cfg, seed=0)
+    before_t, before_r = uncertainties(ens, obs, act)
+    with torch.no_grad():
+        ens.layers[-1].weight[2] *= 50.0              # member 2 breaks
+        ens.layers[-1].bias[2] += 5.0
+    h_obs, h_act, h_nxt, h_rew, _, _ = _heteroscedastic(np.random.default_rng(1), 1000)
+    select_elites(ens, h_obs, h_act, h_nxt, h_rew, 3)
+    assert 2 not in ens.elites.tolist()
+    after_t, after_r = uncertainties(ens, obs, act)
+    assert np.median(after_t) < 2 * np.median(before_t) and np.median(after_r) < 2 * np.median(before_r)
+    ens.elites = torch.arange(4)
+    all_t, _ = uncertainties(ens, obs, act)
+    assert np.median(all_t) > 1.4 * np.median(after_t)  # its std is capped by its upper bound)
+
+
+def test_the_warning_fires_on_a_constant_penalty_and_on_a_cost_per_move():
+    from uri_core.introspect.diagnostics import penalty_report, warnings
+
+    rng = np.random.default_rng(0)
+    rewards = rng.choice([-1.0, 0.0, 1.0], 1000)
+    flat = np.full(1000, 1.2) + rng.normal(0, 0.001, 1000)
+    spread = rng.gamma(2.0, 0.5, 1000)
+    said = warnings(flat, spread, penalty_report(rewards, flat, spread, 0.5, 0.5))
+    assert len(said) == 2 and "R_T is nearly constant" in said[0] and "cost per move" in said[1]
+    cfg = IntrospectSettings()
+    eta_t, eta_r = penalty_weights(rewards, spread, spread * 2, cfg)
+    report = penalty_report(rewards, spread, spread * 2, eta_t, eta_r)
+    assert report["penalty_mean_over_reward_std"] == pytest.approx(0.25, abs=1e-3)
+    assert warnings(spread, spread * 2, report) == []
+
+
+def test_residual_scores_tell_a_wrong_row_from_a_right_one_at_the_same_state():
+    from uri_core.introspect.diagnostics import auc
+    from uri_core.introspect.ensemble import residual_scores
+
+    rng = np.random.default_rng(0)
+    obs, act, nxt, rew, _, n_actions = _heteroscedastic(rng, 3000, noisy_share=0.0)
+    wrong = rng.random(3000) < 0.2
+    bad_rew = np.where(wrong, rew + rng.choice([-2.0, 2.0], 3000), rew).astype(np.float32)
+    bad_nxt = nxt.copy()
+    bad_nxt[wrong, 0] = 1 - bad_nxt[wrong, 0]
+    cfg = IntrospectSettings(n_ens=3, ens_hidden=32, ens_epochs=20, batch_size=256)
+    ens = fit_ensemble(obs, act, bad_nxt, bad_rew, n_actions, cfg, seed=0)
+    res_t, res_r = residual_scores(ens, obs, act, bad_nxt, bad_rew)
+    r_t, r_r = uncertainties(ens, obs, act)   # the same (s, a) spread: the paper's R cannot see them
+    assert auc(r_r, wrong) < 0.6 and auc(r_t, wrong) < 0.6
+    # a wrong reward stands out at once; a flipped state dim beside four noisy ones less so
+    assert auc(res_r, wrong) > 0.95 and auc(res_t, wrong) > 0.7
 
 
 def test_ensemble_members_differ_and_seed_reproduces():

@@ -270,7 +270,7 @@ def test_no_book_rollouts_use_no_knowledge(workspace: Path) -> None:
 
 
 def test_unchecked_dynamics_keep_the_models_state_and_go_on(workspace: Path) -> None:
-    wrong = EXACT.model_copy(update={"dynamics_error_rate": 1.0})
+    wrong = EXACT.model_copy(update={"dynamics_error_rate": 1.0, "covered_error_scale": 1.0})
     checked = make(workspace, sim=wrong)
     first = checked.gateway.run(rollout(checked, "t-checked", D.initial_states(1, 0)[0]))
     assert len(first) == 1 and not first[0].state_valid       # re-asked, still wrong: the trajectory ends
@@ -292,3 +292,30 @@ def test_the_dynamics_answer_carries_the_reward_where_the_setting_says_so(worksp
     roles = {u["role"]: u["calls"] for u in r.gateway.usage() if u["stage"] == "rehearse"}
     assert "reward" not in roles and roles["dynamics"] == roles["policy"] == len(out)
     assert all(t.models["reward"] == t.models["dynamics"] for t in out)
+
+
+def test_sim_fault_names_exactly_what_the_simulated_provider_injected(workspace: Path) -> None:
+    """The same trajectories with and without injected errors (the policy's and dynamics' requests are the same,
+    so the rollouts are too): a reward differs where, and only where, sim_fault says 'reward'; a next state the
+    game rejects is one sim_fault calls 'state'."""
+    clean = make(workspace, sim=EXACT, rehearse=RehearseSettings(check_dynamics=False))
+    ids = trajectory_ids("tictactoe", 0, 12)
+    base = clean.gateway.run(rollout_batch(clean, ids, D.initial_states(12, 0)))
+    assert base and all(t.sim_fault == "" for t in base)
+    noisy_sim = EXACT.model_copy(update={"reward_error_rate": 0.5, "covered_error_scale": 1.0})
+    noisy = make(workspace.parent / "ws-noisy", sim=noisy_sim, rehearse=RehearseSettings(check_dynamics=False))
+    out = noisy.gateway.run(rollout_batch(noisy, ids, D.initial_states(12, 0)))
+    assert [(t.trajectory_id, t.step, t.action) for t in out] == [(t.trajectory_id, t.step, t.action) for t in base]
+    faulty = [t.sim_fault == "reward" for t in out]
+    assert 0 < sum(faulty) < len(out)
+    assert faulty == [a.reward != b.reward for a, b in zip(out, base, strict=True)]
+    slips = EXACT.model_copy(update={"dynamics_error_rate": 0.5, "covered_error_scale": 1.0})
+    wrong = make(workspace.parent / "ws-slips", sim=slips, rehearse=RehearseSettings(check_dynamics=False))
+    rows = wrong.gateway.run(rollout_batch(wrong, ids, D.initial_states(12, 0)))
+    assert any(t.sim_fault == "state" for t in rows)
+    assert all(not t.state_valid for t in rows if "state" in t.sim_fault)
+    # up to a trajectory's first slip its states are sound, so the game rejects a next state only where one was
+    # injected (after it, a kept wrong state can make the game reject what follows)
+    sound = [t for t in rows if not any("state" in u.sim_fault for u in rows
+                                        if u.trajectory_id == t.trajectory_id and u.step < t.step)]
+    assert all(("state" in t.sim_fault) == (not t.state_valid) for t in sound)

@@ -11,8 +11,9 @@ from uri_core.settings import Settings, load_settings
 def test_defaults_are_the_papers_table_5(clean_env):
     s = Settings()
     assert (s.understand.n_agg, s.understand.tau, s.rehearse.n_ret, s.rehearse.horizon) == (4, 0.95, 15, 10)
-    assert (s.introspect.lr, s.introspect.eta_t, s.introspect.eta_r, s.introspect.alpha, s.introspect.n_ens) == (
-        1e-4, 0.5, 0.5, 60.0, 20)
+    assert (s.introspect.lr, s.introspect.alpha, s.introspect.n_ens) == (1e-4, 60.0, 20)
+    # the paper's eta_T = eta_R = 0.5 are on the data's scale of its games; ours follow the penalty rule
+    assert (s.introspect.eta_t, s.introspect.eta_r, s.introspect.penalty_share) == ("auto", "auto", 0.25)
     assert s.workspace == (clean_env / "runs" / "default").resolve()
 
 

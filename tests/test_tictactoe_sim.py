@@ -17,7 +17,8 @@ import pytest
 
 from envs.tictactoe import game
 from envs.tictactoe.sim import GRAMMAR, TicTacToeResponder
-from uri_core.domain import load_domain
+from uri_core.domain import InvalidState, load_domain
+from uri_core.llm.gateway import parse_answer
 from uri_core.llm.sim import parse_request
 from uri_core.prompts import build
 from uri_core.schemas import (
@@ -47,7 +48,7 @@ def ask(role, model, kind=None, seed=0, sim=STRICT, feedback=None, **sections):
     if feedback:
         messages += [{"role": "assistant", "content": "{}"},
                      {"role": "user", "content": f"<feedback>\n{feedback}\n</feedback>"}]
-    return model.model_validate(R.respond(parse_request(messages), random.Random(seed), sim))
+    return parse_answer(json.dumps(R.respond(parse_request(messages), random.Random(seed), sim)), model)
 
 
 def read(text: str, kind: str) -> list[dict[str, str]]:
@@ -319,7 +320,7 @@ def test_the_reward_comes_from_the_reward_knowledge_not_from_a_solver():
     assert reward(blunder, 1, forks) == reward(blunder, 4, forks) == 0    # no fork one move ahead
     trap = {"board": [1, 0, 0, 0, 2, 0, 0, 0, 1], "player_turn": 2}       # O in a corner lets X fork at 6
     assert reward(trap, 2, forks) == -2 and reward(trap, 2, scores) == 0
-    assert reward(WIN_AND_THREAT, 2, scores, sim=SimSettings(reward_error_rate=1.0)) != 2
+    assert reward(WIN_AND_THREAT, 2, scores, sim=SimSettings(reward_error_rate=1.0, covered_error_scale=1.0)) != 2
 
 
 def test_llm_agent_has_no_book_and_llm_rag_reads_the_passages_it_is_given():
@@ -340,3 +341,40 @@ def test_book_role_and_same_request_same_answer():
     one = ask("policy", PolicyAnswer, "policy", seed=7, sim=SimSettings(), **sections(EMPTY, ""))
     two = ask("policy", PolicyAnswer, "policy", seed=7, sim=SimSettings(), **sections(EMPTY, ""))
     assert one == two
+
+
+def _raw(role, kind, seed, sim, **sections):
+    messages = build(role, D.sim_info, kind, **{k: v if isinstance(v, str) else json.dumps(v)
+                                                for k, v in sections.items()})
+    return R.respond(parse_request(messages), random.Random(seed), sim)
+
+
+def test_errors_fall_where_the_knowledge_leaves_the_answer_open_and_are_named():
+    """At covered_error_scale 0 a model never errs where its knowledge decides the answer, and errs at the full
+    rate where the knowledge leaves it open; every injected error is named in sim_fault."""
+    sim = SimSettings(policy_random_rate=0.0, illegal_action_rate=0.0, dynamics_error_rate=1.0,
+                      reward_error_rate=1.0, covered_error_scale=0.0)
+    threat = {"board": [1, 0, 0, 2, 2, 0, 1, 0, 0], "player_turn": 1}     # X must block at 5; O then ...
+    blocks = json.dumps(read("The opponent always completes their own line when they can, otherwise "
+                             "blocks yours.", "dynamics"))
+    anywhere = json.dumps(read("A beginner answers anywhere.", "dynamics"))
+    quiet = {"board": [1, 0, 0, 0, 2, 0, 0, 0, 0], "player_turn": 1}
+    decided = [_raw("dynamics", "dynamics", s, sim, knowledge=blocks, observation="", state_json=threat,
+                    action=8) for s in range(20)]
+    assert all("sim_fault" not in a for a in decided)              # the reply is the knowledge's: no slip
+    for knowledge in (anywhere, ""):                                # a free pick, or nothing said: the model invents
+        open_ = [_raw("dynamics", "dynamics", s, sim, knowledge=knowledge, observation="", state_json=quiet,
+                      action=2) for s in range(20)]
+        wrong = [a for a in open_ if a.get("sim_fault") == "state"]
+        assert len(wrong) >= 12
+        for a in wrong:
+            with pytest.raises(InvalidState):
+                D.check_next_state(quiet, 2, a["next_state"])
+    scores = json.dumps(read("A winning move earns +2.", "reward"))
+    win = {"board": [1, 1, 0, 2, 2, 0, 0, 0, 0], "player_turn": 1}
+    told = _raw("reward", "reward", 0, sim, knowledge=scores, observation="", state_json=win, action=2,
+                next_state_json={"board": [1, 1, 1, 2, 2, 0, 0, 0, 0], "player_turn": 1})
+    assert told["reward"] == 2 and "sim_fault" not in told
+    untold = _raw("reward", "reward", 0, sim, knowledge="", observation="", state_json=win, action=2,
+                  next_state_json={"board": [1, 1, 1, 2, 2, 0, 0, 0, 0], "player_turn": 1})
+    assert untold["reward"] != 0 and untold["sim_fault"] == "reward"

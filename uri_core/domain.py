@@ -127,6 +127,28 @@ class Domain(ABC):
         enough and both move distributions are known; None where it cannot be computed."""
         return None
 
+    def reference_states(self, n: int, seed: int) -> list[dict[str, Any]]:
+        """`n` real states where the learner is to move, shown beside the imaginary ones (paper figure 6): by
+        default from `reference_player` playing itself in the real environment; [] where the game has none."""
+        if self.reference_player is None:
+            return []
+        factories = self.opponents()
+        player, opponent = factories[self.reference_player](), factories[self.reference_player]()
+        env = self.make_env(opponent=opponent)
+        rng = np.random.default_rng(seed)
+        states: list[dict[str, Any]] = []
+        game = 0
+        while len(states) < n:
+            _, info = env.reset(seed=seed + game)
+            game += 1
+            done = False
+            while not done and len(states) < n:
+                states.append(info["state"])
+                _, _, terminated, truncated, info = env.step(player.act(info["state"], rng))
+                done = terminated or truncated
+        env.close()
+        return states
+
     def ablation_books(self) -> dict[str, Path]:
         """Other books the book ablation learns from (name -> file), beside the game's book and no book."""
         return {}

@@ -138,6 +138,8 @@ class Transition(Record):
     action_valid: bool = True
     state_valid: bool = True
     reward_valid: bool = True
+    sim_fault: str = Field(default="", description="what the simulated provider injected: '', or 'state', "
+                           "'reward', 'action' joined by commas")
 
 
 class MatchResult(Record):

@@ -39,6 +39,9 @@ class SimSettings(BaseModel):
     dynamics_error_rate: float = 0.1
     reward_error_rate: float = 0.1
     illegal_action_rate: float = 0.02
+    covered_error_scale: float = Field(default=0.1, ge=0, le=1, description="where a rule of the prompt's knowledge "
+                                       "decides the answer, the dynamics and reward error rates are this share of "
+                                       "the rates where nothing decides it and the model must guess")
     latency_s: float = 0.0
     # Faults, each at its own rate per call (they are exclusive: the total fault rate is their sum).
     malformed_rate: float = Field(default=0.0, ge=0, le=1, description="answer cut in half (truncated JSON)")
@@ -58,7 +61,8 @@ class SimSettings(BaseModel):
     def answer_rates(self) -> dict[str, float]:
         """The settings that change the simulator's answers (faults do not): part of its cache key."""
         return {"policy_random_rate": self.policy_random_rate, "dynamics_error_rate": self.dynamics_error_rate,
-                "reward_error_rate": self.reward_error_rate, "illegal_action_rate": self.illegal_action_rate}
+                "reward_error_rate": self.reward_error_rate, "illegal_action_rate": self.illegal_action_rate,
+                "covered_error_scale": self.covered_error_scale}
 
     @property
     def fault_rate(self) -> float:
@@ -96,12 +100,22 @@ class RehearseSettings(BaseModel):
 
 class IntrospectSettings(BaseModel):
     n_ens: int = 20
+    n_elites: int | None = Field(default=None, ge=1, description="members whose uncertainty counts, chosen on the "
+                                 "holdout (default: 5 of every 7, MBPO's share)")
     ens_hidden: int = 200
-    ens_epochs: int = 50
+    ens_epochs: int = Field(default=50, ge=1, description="the most epochs of the ensemble's fit")
+    ens_patience: int = Field(default=5, ge=1, description="epochs without a member improving its holdout NLL by "
+                              "1% before the fit stops")
+    ens_holdout: float = Field(default=0.2, ge=0, lt=1, description="share of rows held out (at most 1,000)")
     ens_lr: float = 1e-3
     lr: float = 1e-4
-    eta_t: float = 0.5
-    eta_r: float = 0.5
+    uncertainty: Literal["std", "residual"] = Field(
+        default="std", description="std: the paper's R_T, R_R (max over elites of the predicted std); residual: "
+                                   "how far each row's own target lies from the elites' prediction, in stds")
+    eta_t: float | Literal["auto"] = Field(default="auto", description="weight of R_T; auto: the penalty rule")
+    eta_r: float | Literal["auto"] = Field(default="auto", description="weight of R_R; auto: the penalty rule")
+    penalty_share: float = Field(default=0.25, ge=0, description="the rule: eta_T, eta_R set so that each term's "
+                                 "mean is penalty_share / 2 of the rewards' std")
     alpha: float = 60.0
     gamma: float = 0.99
     batch_size: int = 256

@@ -83,6 +83,11 @@ class FootballDomain(Domain):
         idx = rng.choice(len(pool), size=n, replace=n > len(pool))
         return [pool[int(i)] for i in idx]
 
+    def reference_states(self, n: int, seed: int) -> list[dict[str, Any]]:
+        """Real GRF states of the rule-based AI's matches against the hard built-in AI: the stored pool that
+        initial_states draws from."""
+        return self.initial_states(n, seed)
+
     def state_vector(self, state: dict[str, Any]) -> np.ndarray:
         return S.to_vector(state)
 

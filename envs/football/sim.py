@@ -61,9 +61,12 @@ from uri_core.sim.pseudocode import Interpreter, InterpretError, frozen, functio
 from uri_core.sim.roles import aggregate, extract
 from uri_core.sim.rules import (
     Effects,
+    agreed,
+    all_values,
     bind_composers,
     choose,
     compose,
+    error_chance,
     expand,
     first_value,
     knowledge_codes,
@@ -150,9 +153,12 @@ class Imagination:
         self.effects = Effects()
         interp = interpreter(rng, self.effects)
         self.rules = expand(runnable(codes, interp, "dynamics"), (self.obs, action, self.obs), "dynamics")
+        self.guessed = False  # some part of the step needed a judgement that no rule gave
 
     def ask(self, kind: type, nxt: dict[str, Any]) -> Any:
-        return first_value(self.rules, (self.obs, self.action, frozen(nxt)), accept=lambda v: isinstance(v, kind))
+        said = first_value(self.rules, (self.obs, self.action, frozen(nxt)), accept=lambda v: isinstance(v, kind))
+        self.guessed |= said is None
+        return said
 
     def chance(self, kind: type, nxt: dict[str, Any], default: float) -> tuple[float, bool]:
         said = self.ask(kind, nxt)
@@ -249,7 +255,12 @@ def _sticky(state: dict[str, Any], nxt: dict[str, Any], action: int) -> None:
 
 def imagine(state: dict[str, Any], action: int, codes: list[str], rng: random.Random) -> tuple[dict[str, Any], str]:
     """The imagined zone-level step: the next state and a sentence saying what happened and who decided it."""
-    know = Imagination(codes, state, action, rng)
+    return imagine_with(Imagination(codes, state, action, rng), state, action)
+
+
+def imagine_with(know: Imagination, state: dict[str, Any], action: int) -> tuple[dict[str, Any], str]:
+    """imagine() with the caller's Imagination, which afterwards says whether any part of the step was guessed."""
+    rng = know.rng
     nxt = copy.deepcopy(state)
     nxt["step"] = state["step"] + 1
     nxt["time"] = game_time(nxt["step"])
@@ -369,6 +380,7 @@ def _contest(state: dict[str, Any], nxt: dict[str, Any], know: Imagination) -> s
         chance, stated = know.chance(WinsBall, nxt, DEFAULT_DUEL)
     else:
         chance, stated = DEFAULT_DUEL, False
+        know.guessed = True
     if know.rng.random() >= chance:
         return ""
     winner = active if sliding else know.rng.choice(rivals)
@@ -558,9 +570,9 @@ class FootballResponder:
     def _policy(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         state = _state(request)
         if request.attempt == 0 and rng.random() < sim.illegal_action_rate:
-            return {"thought": "A slip.", "action": rng.choice([N_ACTIONS, -1])}
+            return {"thought": "A slip.", "action": rng.choice([N_ACTIONS, -1]), "sim_fault": "action"}
         if rng.random() < sim.policy_random_rate:
-            return {"thought": "Trying an action of my own.", "action": rng.randrange(N_ACTIONS)}
+            return {"thought": "Trying an action of my own.", "action": rng.randrange(N_ACTIONS), "sim_fault": "action"}
         action, why = policy_action(knowledge_codes(request.sections.get("knowledge", "")), state, rng)
         return {"thought": why, "action": action}
 
@@ -582,11 +594,16 @@ class FootballResponder:
 
     def _dynamics(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         state, action = _state(request), _action(request)
-        nxt, story = imagine(state, action, knowledge_codes(request.sections.get("knowledge", "")), rng)
-        if rng.random() < sim.dynamics_error_rate:
-            nxt, kind = _corrupt(nxt, rng)
-            story += f" (imagined wrongly: {kind})"
-        return {"thought": story, "next_state": nxt, "terminal": nxt["step"] >= MATCH_STEPS}
+        know = Imagination(knowledge_codes(request.sections.get("knowledge", "")), state, action, rng)
+        nxt, story = imagine_with(know, state, action)
+        fault = ""
+        if rng.random() < error_chance(sim.dynamics_error_rate, not know.guessed, sim):
+            bad, kind = _corrupt(nxt, rng)
+            if bad != nxt:
+                nxt, fault = bad, "state"
+                story += f" (imagined wrongly: {kind})"
+        answer = {"thought": story, "next_state": nxt, "terminal": nxt["step"] >= MATCH_STEPS}
+        return {**answer, "sim_fault": fault} if fault else answer
 
     def _reward(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         state, action = _state(request), _action(request)
@@ -602,13 +619,15 @@ class FootballResponder:
         args = (frozen(state), action, frozen(nxt))
         rules = expand(runnable(knowledge_codes(request.sections.get("knowledge", "")), interp, "reward"), args,
                        "reward")
-        value = first_value(rules, args, accept=lambda v: isinstance(v, int | float) and not isinstance(v, bool)
-                            and math.isfinite(v))
-        why = "the reward knowledge gives" if value is not None else "no reward rule applies, so"
+        given = all_values(rules, args, accept=lambda v: isinstance(v, int | float) and not isinstance(v, bool)
+                           and math.isfinite(v))
+        value = given[0][1] if given else None
+        covered = agreed(given)
+        why = "the reward knowledge gives" if covered else "no reward rule applies, so"
         value = 0.0 if value is None else float(min(max(value, -2), 2))
-        if rng.random() < sim.reward_error_rate:
+        if rng.random() < error_chance(sim.reward_error_rate, covered, sim):
             value = float(rng.choice([v for v in (-2, -1, 0, 1, 2) if v != value]))
-            why = "I misjudge the step:"
+            return {"thought": f"I misjudge the step: {value:g}.", "reward": value, "sim_fault": "reward"}
         return {"thought": f"{why} {value:g}.", "reward": value}
 
     def _book(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:

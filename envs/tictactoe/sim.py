@@ -25,9 +25,13 @@ from uri_core.sim.pseudocode import Interpreter
 from uri_core.sim.roles import aggregate, extract
 from uri_core.sim.rules import (
     Effects,
+    agreed,
+    all_values,
     bind_composers,
     choose,
+    choose_open,
     compose,
+    error_chance,
     expand,
     first_value,
     knowledge_codes,
@@ -94,9 +98,29 @@ def _illegal(board: list[int], rng: random.Random) -> int:
     return rng.choice(taken) if taken else 9
 
 
+def _slip(board: list[int], action: int, answer: dict[str, Any], rng: random.Random) -> dict[str, Any]:
+    """A model's slip in imagining the next state: the mark in another cell, no reply, or the wrong turn."""
+    state = answer["next_state"]
+    final, turn = list(state["board"]), state["player_turn"]
+    # once the game is over neither the reply nor the turn means anything: the slip can only misplace the mark
+    kind = "cell" if answer["terminal"] else rng.choice(["cell", "reply", "turn"])
+    if kind == "cell":
+        others = [c for c in range(9) if final[c] == P.EMPTY]
+        if others:
+            final[action], final[rng.choice(others)] = P.EMPTY, final[action]
+    elif kind == "reply":
+        replied = [c for c in range(9) if board[c] == P.EMPTY and final[c] != P.EMPTY and c != action]
+        if replied:
+            final[replied[0]] = P.EMPTY
+    else:
+        turn = P.opponent(turn)
+    return {"thought": answer["thought"], "next_state": {"board": final, "player_turn": turn},
+            "terminal": answer["terminal"]}
+
+
 def interpreter(rng: random.Random, effects: Effects) -> Interpreter:
     table = bind_composers(P.table())
-    table.update(choice=rng_choice(rng), avoid=effects.avoid, reply=Reply, game_over=GameOver)
+    table.update(choice=rng_choice(rng, effects), avoid=effects.avoid, reply=Reply, game_over=GameOver)
     return Interpreter(table)
 
 
@@ -153,9 +177,9 @@ class TicTacToeResponder:
         board, turn = _state(request)
         legal = request.json("legal_actions") or P.empty_cells(board)
         if request.attempt == 0 and rng.random() < sim.illegal_action_rate:
-            return {"thought": "Playing the cell I like best.", "action": _illegal(board, rng)}
+            return {"thought": "Playing the cell I like best.", "action": _illegal(board, rng), "sim_fault": "action"}
         if rng.random() < sim.policy_random_rate:
-            return {"thought": "Trying a move of my own.", "action": rng.choice(legal)}
+            return {"thought": "Trying a move of my own.", "action": rng.choice(legal), "sim_fault": "action"}
         move, why = policy_move(knowledge_codes(request.sections.get("knowledge", "")), board, turn, legal, rng)
         fix = " Correcting the rejected move." if request.attempt else ""
         return {"thought": why + fix, "action": move}
@@ -186,33 +210,33 @@ class TicTacToeResponder:
         interp = interpreter(rng, effects)
         rules = expand(runnable(knowledge_codes(request.sections.get("knowledge", "")), interp, "dynamics"),
                        (board, turn, action), "dynamics")
-        error = rng.choice(["cell", "reply", "turn"]) if rng.random() < sim.dynamics_error_rate else None
-        cell = action
-        if error == "cell" and len(P.empty_cells(board)) > 1:
-            cell = rng.choice([c for c in P.empty_cells(board) if c != action])
-        after = P.place(board, cell, turn)
-        ends = first_value(rules, (board, turn, cell), accept=lambda v: isinstance(v, GameOver))
+        after = P.place(board, action, turn)
+        ends = first_value(rules, (board, turn, action), accept=lambda v: isinstance(v, GameOver))
         if ends is not None or not P.empty_cells(after):
             why = "the knowledge ends the game" if ends is not None else "no empty cell is left"
-            return {"thought": f"Mark at {cell}; {why}.", "next_state": {"board": after, "player_turn": opp},
-                    "terminal": True}
-        if error == "reply":
-            return {"thought": f"Placing the mark at {cell}.", "next_state": {"board": after, "player_turn": turn},
-                    "terminal": False}
-        empty = P.empty_cells(after)
-        chosen = choose(rules, (board, turn, cell), effects, allowed=lambda v: isinstance(v, Reply) and v.cell in empty,
-                        key=lambda v: v.cell)
-        if chosen is not None:
-            reply, how = chosen.cell, "as the knowledge says the opponent replies"
+            answer = {"thought": f"Mark at {action}; {why}.", "next_state": {"board": after, "player_turn": opp},
+                      "terminal": True}
+            covered = True  # the end of the game is the knowledge's or the mechanics'
         else:
-            reply = rng.choice([c for c in empty if c not in effects.avoided] or empty)
-            how = "any empty cell (the knowledge says nothing of this reply)"
-        final = P.place(after, reply, opp)
-        ends = first_value(rules, (after, opp, reply), accept=lambda v: isinstance(v, GameOver))
-        next_turn = opp if error == "turn" else turn
-        return {"thought": f"Mark at {cell}; the reply at {reply}, {how}.",
-                "next_state": {"board": final, "player_turn": next_turn},
-                "terminal": ends is not None or not P.empty_cells(final)}
+            empty = P.empty_cells(after)
+            chosen = choose_open(rules, (board, turn, action), effects,
+                                 allowed=lambda v: isinstance(v, Reply) and v.cell in empty, key=lambda v: v.cell)
+            covered = chosen is not None and chosen[1] <= 1  # the knowledge fixes the reply, not a free pick
+            if chosen is not None:
+                reply, how = chosen[0].cell, "as the knowledge says the opponent replies"
+            else:
+                reply = rng.choice([c for c in empty if c not in effects.avoided] or empty)
+                how = "any empty cell (the knowledge says nothing of this reply)"
+            final = P.place(after, reply, opp)
+            ends = first_value(rules, (after, opp, reply), accept=lambda v: isinstance(v, GameOver))
+            answer = {"thought": f"Mark at {action}; the reply at {reply}, {how}.",
+                      "next_state": {"board": final, "player_turn": turn},
+                      "terminal": ends is not None or not P.empty_cells(final)}
+        if rng.random() < error_chance(sim.dynamics_error_rate, covered, sim):
+            wrong = _slip(board, action, answer, rng)
+            if wrong != answer:
+                return {**wrong, "sim_fault": "state"}
+        return answer
 
     def _reward(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         board, turn = _state(request)
@@ -225,13 +249,15 @@ class TicTacToeResponder:
         interp = interpreter(rng, effects)
         rules = expand(runnable(knowledge_codes(request.sections.get("knowledge", "")), interp, "reward"),
                        (board, turn, action, next_board), "reward")
-        value = first_value(rules, (board, turn, action, next_board),
-                            accept=lambda v: isinstance(v, int | float) and not isinstance(v, bool))
-        why = "the reward knowledge gives" if value is not None else "no reward rule applies, so"
+        given = all_values(rules, (board, turn, action, next_board),
+                           accept=lambda v: isinstance(v, int | float) and not isinstance(v, bool))
+        value = given[0][1] if given else None
+        covered = agreed(given)
+        why = "the reward knowledge gives" if covered else "no reward rule applies, so"
         value = 0 if value is None else value
-        if rng.random() < sim.reward_error_rate:
+        if rng.random() < error_chance(sim.reward_error_rate, covered, sim):
             value = rng.choice([v for v in (-2, -1, 0, 1, 2) if v != value])
-            why = "I misjudge the move:"
+            return {"thought": f"I misjudge the move: {value}.", "reward": value, "sim_fault": "reward"}
         return {"thought": f"{why} {value}.", "reward": value}
 
     # ------------------------------------------------------------------ writing a tutorial (appendix A.2)

@@ -4,7 +4,8 @@ The CIQL backup is
 
     y(s, a) = r - eta_R R_R(s, a) - eta_T R_T(s, a) + gamma (1 - done) Q_target(s', argmax_a' Q(s', a')).
 
-R_R and R_T are functions of the dataset's own (s, a) pair only: not of s', a', the Q network or the step.
+R_R and R_T are functions of the dataset's own row only (its (s, a); the residual variant also its stored r and
+s'): not of a', the Q network or the training step.
 So subtracting them from each stored reward once, before training, gives every sampled transition exactly
 the target above: the same TD loss, the same gradients. The conservative term never sees rewards. Hence
 CIQL here is plain d3rlpy DiscreteCQL (same config, same encoder factory, same update) on a dataset whose
@@ -24,28 +25,11 @@ from d3rlpy.constants import ActionSpace
 from d3rlpy.dataset import MDPDataset
 from d3rlpy.models.encoders import VectorEncoderFactory
 
+from uri_core.introspect.penalty import penalised_rewards, penalty_weights
 from uri_core.introspect.policy import save_policy
 from uri_core.settings import IntrospectSettings
 
 Progress = Callable[[int, int], None]
-
-
-def penalised_rewards(rewards: np.ndarray, r_t: np.ndarray, r_r: np.ndarray, eta_t: float,
-                      eta_r: float) -> np.ndarray:
-    """r - eta_R R_R - eta_T R_T, float32 (N,)."""
-    r = np.asarray(rewards, dtype=np.float32)
-    t = np.asarray(r_t, dtype=np.float32)
-    u = np.asarray(r_r, dtype=np.float32)
-    if r.ndim != 1 or t.shape != r.shape or u.shape != r.shape:
-        raise ValueError(f"rewards, r_t and r_r must be 1-d of one length; got {r.shape}, {t.shape}, {u.shape}")
-    for name, arr in (("rewards", r), ("r_t", t), ("r_r", u)):
-        if not np.isfinite(arr).all():
-            raise ValueError(f"{name} holds NaN or infinite values")
-    if (t < 0).any() or (u < 0).any():
-        raise ValueError("uncertainties r_t and r_r must be non-negative (they are standard deviations)")
-    if eta_t < 0 or eta_r < 0:
-        raise ValueError(f"eta_t and eta_r must be non-negative, got {eta_t} and {eta_r}")
-    return (r - np.float32(eta_r) * u - np.float32(eta_t) * t).astype(np.float32)
 
 
 def cql_config(cfg: IntrospectSettings) -> DiscreteCQLConfig:
@@ -115,16 +99,18 @@ def train_ciql(obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray, termin
                next_obs: np.ndarray | None = None) -> list[Path]:
     """CIQL; returns the plain-torch policy checkpoints in step order.
 
-    Pass the uncertainties as r_t and r_r (rewards are then penalised here with cfg.eta_t and cfg.eta_r), or
-    pass rewards that are already penalised and leave r_t and r_r out; never both.
+    Pass the uncertainties as r_t and r_r (rewards are then penalised here with `penalty_weights`), or pass
+    rewards that are already penalised and leave r_t and r_r out; never both.
     """
     if (r_t is None) != (r_r is None):
         raise ValueError("give both r_t and r_r, or neither")
+    eta_t, eta_r = (cfg.eta_t, cfg.eta_r)
     if r_t is not None and r_r is not None:
-        rewards = penalised_rewards(rewards, r_t, r_r, cfg.eta_t, cfg.eta_r)
+        eta_t, eta_r = penalty_weights(rewards, r_t, r_r, cfg)
+        rewards = penalised_rewards(rewards, r_t, r_r, eta_t, eta_r)
     dataset = build_dataset(obs, actions, rewards, terminals, timeouts, n_actions, next_obs)
-    meta = {"algo": "ciql", "penalised": "here" if r_t is not None else "by the caller", "eta_t": cfg.eta_t,
-            "eta_r": cfg.eta_r}
+    meta = {"algo": "ciql", "penalised": "here" if r_t is not None else "by the caller", "eta_t": eta_t,
+            "eta_r": eta_r}
     return _train(dataset, cfg, Path(out_dir), seed, progress, meta)
 
 

@@ -19,7 +19,7 @@ import re
 import threading
 import time
 from collections.abc import AsyncIterator, Awaitable, Callable, Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Generic, TypeVar
 
 import litellm
@@ -68,6 +68,7 @@ class Answer(Generic[T]):
     error: str | None
     attempts: int
     model: str
+    extras: dict[str, Any] = field(default_factory=dict)
 
 
 # ---------------------------------------------------------------- one event loop and one limiter per process
@@ -186,7 +187,21 @@ def json_schema(model: type[BaseModel]) -> dict[str, Any]:
 
 
 def parse_answer(text: str, model: type[T]) -> T:
-    return model.model_validate_json(extract_json(text))
+    return parse_answer_extras(text, model)[0]
+
+
+def parse_answer_extras(text: str, model: type[T]) -> tuple[T, dict[str, Any]]:
+    """The answer, and the top-level keys of its JSON object that the model does not have (set aside, not an
+    error: models add keys of their own; the simulated provider adds `sim_fault`)."""
+    raw = extract_json(text)
+    try:
+        data = json.loads(raw)
+    except ValueError:
+        return model.model_validate_json(raw), {}  # pydantic's error names what is wrong
+    extras = {}
+    if isinstance(data, dict):
+        extras = {k: data.pop(k) for k in list(data) if k not in model.model_fields}
+    return model.model_validate(data), extras
 
 
 def _reask_message(error: str) -> dict[str, str]:
@@ -246,6 +261,7 @@ class Gateway:
         schema = json_schema(response_model)
         messages = list(messages)
         last_value: T | None = None
+        last_extras: dict[str, Any] = {}
         last_error = ""
         # A malformed answer (cut JSON, a wrong field) and an answer the game rejects each get their own
         # `max_reasks` re-asks: a format error does not use up the re-asks of the content, so a run with wire
@@ -263,14 +279,14 @@ class Gateway:
             else:
                 raw = await self._send_once(stage, role, rm, messages, response_model, seed, key, cut, use_cache)
             try:
-                value = parse_answer(raw, response_model)
+                value, extras = parse_answer_extras(raw, response_model)
             except (ValidationError, ValueError) as err:
                 last_error = f"{FORMAT_ERROR}: {_short_error(err)}"
                 format_errors += 1
             else:
                 if use_cache:
                     self.cache.put(key, model=model, stage=stage, answer=raw)
-                last_value = value
+                last_value, last_extras = value, extras
                 try:
                     if check is not None:
                         check(value)
@@ -279,7 +295,7 @@ class Gateway:
                     rejections += 1
                 else:
                     self.cache.add_usage(stage, role, model, **{"valid_first" if tries == 1 else "valid_after_reask": 1})
-                    return Answer(value=value, valid=True, error=None, attempts=tries, model=model)
+                    return Answer(value=value, valid=True, error=None, attempts=tries, model=model, extras=extras)
             if format_errors > self.settings.max_reasks or rejections > self.settings.max_reasks:
                 break
             self.cache.add_usage(stage, role, model, reasks=1)
@@ -288,7 +304,8 @@ class Gateway:
         if last_value is None:
             raise InvalidAnswerError(f"{role} answer from {model} still invalid after {tries} tries: {last_error}",
                                      stage=stage, request_key=key)
-        return Answer(value=last_value, valid=False, error=last_error, attempts=tries, model=model)
+        return Answer(value=last_value, valid=False, error=last_error, attempts=tries, model=model,
+                      extras=last_extras)
 
     def complete(self, **kwargs: Any) -> Answer:
         return self.run(self.acomplete(**kwargs))

@@ -35,4 +35,6 @@ class WithCombinedRole:
         reward = self.responder.respond(dataclasses.replace(request, role="reward", sections=reward_sections),
                                         rng, sim)
         thought = " ".join(t for t in (dynamics.get("thought"), reward.get("thought")) if t)
-        return {**dynamics, "thought": thought, "reward": reward.get("reward")}
+        answer = {**dynamics, "thought": thought, "reward": reward.get("reward")}
+        fault = ",".join(f for f in (dynamics.get("sim_fault"), reward.get("sim_fault")) if f)
+        return {**answer, "sim_fault": fault} if fault else answer

@@ -1,7 +1,9 @@
 """The imaginary dataset: Parquet files in the workspace, one per rollout batch.
 
 A batch file is written whole and renamed into place, so a re-run of a batch replaces it and the key
-(trajectory_id, step) is never duplicated. Introspection adds the uncertainty columns r_t and r_r.
+(trajectory_id, step) is never duplicated. `sim_fault` records what the simulated provider made wrong on purpose
+("", or "state", "reward", "action" joined by commas; always "" for a real model), so that anyone can measure
+whether introspection finds it. Introspection adds the uncertainty columns r_t and r_r.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ BASE_SCHEMA = pa.schema([
     ("terminal", pa.bool_()),
     ("thoughts_json", pa.string()), ("knowledge_ids", pa.list_(pa.string())), ("models_json", pa.string()),
     ("action_valid", pa.bool_()), ("state_valid", pa.bool_()), ("reward_valid", pa.bool_()),
+    ("sim_fault", pa.string()),
 ])
 
 
@@ -41,6 +44,7 @@ def to_row(t: Transition) -> dict[str, Any]:
         "terminal": t.terminal, "thoughts_json": json.dumps(t.thoughts), "knowledge_ids": t.knowledge_ids,
         "models_json": json.dumps(t.models, sort_keys=True),
         "action_valid": t.action_valid, "state_valid": t.state_valid, "reward_valid": t.reward_valid,
+        "sim_fault": t.sim_fault,
     }
 
 
@@ -67,12 +71,20 @@ def read_dataset(folder_or_file: Path, batches: list[int] | None = None) -> pa.T
         files = sorted(path.glob("batch-*.parquet")) if batches is None else [batch_path(path, b) for b in batches]
         if not files:
             raise DatasetError(f"no imaginary data in {path}: run the rehearse stage first")
-        table = pa.concat_tables([pq.read_table(f, schema=BASE_SCHEMA) for f in files])
+        table = pa.concat_tables([_read_batch(f) for f in files])
     table = table.sort_by([("trajectory_id", "ascending"), ("step", "ascending")])
     keys = list(zip(table.column("trajectory_id").to_pylist(), table.column("step").to_pylist(), strict=True))
     if len(set(keys)) != len(keys):
         raise DatasetError(f"duplicate (trajectory_id, step) keys in {path}")
     return table
+
+
+def _read_batch(path: Path) -> pa.Table:
+    """One batch file in BASE_SCHEMA; a file written before the sim_fault column gets it empty."""
+    table = pq.read_table(path)
+    if "sim_fault" not in table.column_names:
+        table = table.append_column("sim_fault", pa.array([""] * table.num_rows, pa.string()))
+    return table.select(BASE_SCHEMA.names).cast(BASE_SCHEMA)
 
 
 def timeouts(table: pa.Table) -> np.ndarray:

@@ -22,7 +22,8 @@ import numpy as np
 from uri_core import prompts
 from uri_core.domain import Domain, DomainError
 from uri_core.llm.errors import InvalidAnswerError
-from uri_core.llm.gateway import AnswerRejected, Gateway
+from uri_core.llm.gateway import Answer, AnswerRejected, Gateway
+from uri_core.llm.providers import SIM_PREFIX
 from uri_core.rehearse.retrieve import Retriever
 from uri_core.schemas import (
     KINDS,
@@ -142,7 +143,8 @@ async def _rollout(r: Rehearsal, trajectory_id: str, initial: dict, out: list[Tr
                 trajectory_id=trajectory_id, step=step, state=state, state_vec=d.state_vector(state).tolist(),
                 action=action, reward=0.0, next_state=state, next_state_vec=d.state_vector(state).tolist(),
                 terminal=False, thoughts={"policy": policy.value.thought}, knowledge_ids=knowledge_ids,
-                models=models, action_valid=False, state_valid=False, reward_valid=False))
+                models=models, action_valid=False, state_valid=False, reward_valid=False,
+                sim_fault=sim_fault(policy)))
             break
 
         canonical: dict = {}
@@ -182,10 +184,21 @@ async def _rollout(r: Rehearsal, trajectory_id: str, initial: dict, out: list[Tr
             thoughts={"policy": policy.value.thought, "dynamics": dynamics.value.thought,
                       "reward": reward.value.thought},
             knowledge_ids=knowledge_ids, models=models,
-            action_valid=policy.valid, state_valid=state_valid, reward_valid=combined or reward.valid))
+            action_valid=policy.valid, state_valid=state_valid, reward_valid=combined or reward.valid,
+            sim_fault=sim_fault(policy, dynamics, *(() if combined else (reward,)))))
         if terminal or not usable:
             break
         state = next_state
+
+
+FAULT_ORDER = ("action", "state", "reward")
+
+
+def sim_fault(*answers: Answer) -> str:
+    """What the simulated provider says it injected into these answers (a real model's answers say nothing)."""
+    named = {name for a in answers if a.model.startswith(SIM_PREFIX)
+             for name in str(a.extras.get("sim_fault", "")).split(",")}
+    return ",".join(n for n in FAULT_ORDER if n in named)
 
 
 def _agrees(check, answer: DynamicsAnswer) -> bool:

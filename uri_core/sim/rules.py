@@ -28,6 +28,7 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from uri_core.settings import SimSettings
 from uri_core.sim.pseudocode import Function, Interpreter, InterpretError, constant, functions, parse
 
 LAST = 100        # "last", "as a last resort", "otherwise"
@@ -42,6 +43,8 @@ class Effects:
     """What rules state besides their return value: the moves they avoid."""
 
     avoided: list[Any] = field(default_factory=list)
+    picks: list[int] = field(default_factory=list)  # how many items each `choice` picked from
+
 
     def avoid(self, what: Any) -> None:
         items = what if isinstance(what, list | tuple | set | frozenset) else [what]
@@ -133,23 +136,48 @@ def choose(rules: Sequence[Callable[..., Any]], args: Sequence[Any], effects: Ef
            allowed: Callable[[Any], bool], key: Callable[[Any], Any] = lambda v: v) -> Any:
     """The first allowed proposal of `rules` whose key no rule avoids, or None. Each rule gets its own copy
     of the arguments."""
+    found = choose_open(rules, args, effects, allowed, key)
+    return None if found is None else found[0]
+
+
+def choose_open(rules: Sequence[Callable[..., Any]], args: Sequence[Any], effects: Effects,
+                allowed: Callable[[Any], bool], key: Callable[[Any], Any] = lambda v: v) -> tuple[Any, int] | None:
+    """choose(), with how many items the chosen rule's `choice` picked from (1: the rule fixed its value)."""
     proposals = []
     for rule in rules:
-        before = len(effects.avoided)
+        before, picked = len(effects.avoided), len(effects.picks)
         try:
             value = rule(*copy.deepcopy(list(args)))
         except InterpretError:
             del effects.avoided[before:]  # a rule that fails states nothing
             continue
         if value is not None:
-            proposals.append(value)
-    for value in proposals:
+            proposals.append((value, max(effects.picks[picked:], default=1)))
+    for value, spread in proposals:
         try:
             if allowed(value) and key(value) not in effects.avoided:
-                return value
+                return value, spread
         except (TypeError, AttributeError):  # an odd proposal is no proposal
             continue
     return None
+
+
+def all_values(rules: Sequence[Callable[..., Any]], args: Sequence[Any],
+               accept: Callable[[Any], bool]) -> list[tuple[int, Any]]:
+    """(rank, value) of every value, in rule order, that `accept` takes (first_value is the first of them)."""
+    out = []
+    for rule in rules:
+        try:
+            value = rule(*copy.deepcopy(list(args)))
+        except InterpretError:
+            continue
+        try:
+            if value is not None and accept(value):
+                node = getattr(rule, "node", None)
+                out.append((rank_of(node) if isinstance(node, ast.FunctionDef) else UNRANKED, value))
+        except (TypeError, AttributeError):
+            continue
+    return out
 
 
 def first_value(rules: Sequence[Callable[..., Any]], args: Sequence[Any], accept: Callable[[Any], bool]) -> Any:
@@ -165,6 +193,28 @@ def first_value(rules: Sequence[Callable[..., Any]], args: Sequence[Any], accept
         except (TypeError, AttributeError):
             continue
     return None
+
+
+def error_chance(rate: float, decided: bool, sim: SimSettings) -> float:
+    """How likely a model is to get an answer wrong: `rate` where the prompt's knowledge leaves the answer open
+    (no rule gives it, rules that apply disagree, or a rule leaves a free pick among several), and
+    `sim.covered_error_scale` of it where the knowledge decides it."""
+    return rate * (sim.covered_error_scale if decided else 1.0)
+
+
+def agreed(ranked: Sequence[tuple[int, Any]]) -> bool:
+    """At least one rule applies, and those of the first rank that applies give one answer between them (a rule
+    ranked after them, such as "any other move", does not disagree with them: it only speaks where they don't)."""
+    if not ranked:
+        return False
+    top = min(rank for rank, _ in ranked)
+    values = [v for rank, v in ranked if rank == top]
+    return all(v == values[0] for v in values)
+
+
+def faults(*names: str | None) -> str:
+    """The sim_fault field of an answer: the injected faults' names, joined by commas ('' for none)."""
+    return ",".join(n for n in names if n)
 
 
 # ---------------------------------------------------------------------- instantiate and aggregate answers
@@ -244,10 +294,13 @@ def merge(codes: Sequence[str], kind: str, title: str) -> tuple[str, str] | None
     return title, ast.unparse(module)
 
 
-def rng_choice(rng: random.Random) -> Callable[[Sequence[Any]], Any]:
-    """The `choice(items)` primitive: a uniform pick from the request's own random stream (None if empty)."""
+def rng_choice(rng: random.Random, effects: Effects | None = None) -> Callable[[Sequence[Any]], Any]:
+    """The `choice(items)` primitive: a uniform pick from the request's own random stream (None if empty); with
+    `effects`, each pick's number of items is noted there."""
     def choice(items: Sequence[Any]) -> Any:
         items = list(items)
+        if effects is not None:
+            effects.picks.append(len(items))
         return rng.choice(items) if items else None
     return choice
 
