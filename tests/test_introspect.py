@@ -410,3 +410,19 @@ def test_saved_policy_matches_d3rlpy_q_values(tmp_path):
     expected = np.stack([algo.predict_value(x, np.full(4, a)) for a in range(3)], axis=1)
     np.testing.assert_allclose(policy.q_values(x), expected, rtol=1e-5, atol=1e-6)
     np.testing.assert_array_equal(policy.act_batch(x, np.ones((4, 3), bool)), algo.predict(x))
+
+
+@pytest.mark.parametrize("game", ["tictactoe", "football"])
+def test_figure_6_has_real_states_of_each_game(game, tmp_path):
+    """The paper's t-SNE figure: real states of the game's reference play beside imaginary ones."""
+    from flows.reports import plot_tsne
+    from uri_core.domain import load_domain
+
+    domain = load_domain(game)
+    real = domain.reference_states(60, seed=0)
+    assert len(real) == 60
+    vectors = np.stack([domain.state_vector(s) for s in real])
+    assert vectors.shape == (60, domain.state_dim) and len({v.tobytes() for v in vectors}) > 10
+    imaginary = vectors + np.random.default_rng(0).normal(0, 0.1, vectors.shape).astype(np.float32)
+    plot_tsne(imaginary, np.arange(60, dtype=float), vectors, tmp_path / "tsne.png")
+    assert (tmp_path / "tsne.png").read_bytes()[:4] == b"\x89PNG"
