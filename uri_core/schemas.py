@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 Kind = Literal["policy", "dynamics", "reward"]
 KINDS: tuple[Kind, ...] = ("policy", "dynamics", "reward")
@@ -52,9 +53,26 @@ class Scope(Record):
 
 # ---------------------------------------------------------------- LLM answers (the JSON each role returns)
 
+_DEF = re.compile(r"(?:async\s+)?def\s+(\w+)")
+
+
+def snippet_title(code: str) -> str:
+    """A title for untitled code: the function's name where its first line defines one, else that line
+    (a comment's text without its `#`)."""
+    first = next((line.strip() for line in code.splitlines() if line.strip()), "")
+    defined = _DEF.match(first)
+    return defined[1] if defined else first.lstrip("#").strip()
+
+
 class Snippet(Record):
     title: str = Field(description="a short name of what the pseudocode does")
     code: str = Field(description="pseudocode, in Python syntax")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _from_bare_code(cls, data: Any) -> Any:
+        """A bare string, as in the paper's list-of-code answers, is a snippet of that code."""
+        return {"title": snippet_title(data), "code": data} if isinstance(data, str) else data
 
 
 class ExtractAnswer(Record):

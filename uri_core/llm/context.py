@@ -40,6 +40,18 @@ def context_window(model: str, extra: dict[str, Any] | None = None) -> int | Non
     return int(value) if value else None
 
 
+def output_limit(model: str) -> int | None:
+    """The most answer tokens `model` gives, where litellm knows it (its max_output_tokens)."""
+    if _is_local(model) or model.startswith("sim/"):
+        return None
+    try:
+        info = litellm.get_model_info(model)
+    except Exception:  # litellm raises for models it has not mapped; their limit is unknown
+        return None
+    value = info.get("max_output_tokens")
+    return int(value) if value else None
+
+
 def token_counter(model: str, extra: dict[str, Any] | None = None) -> Callable[[Messages], int]:
     """How `model` counts a prompt's tokens (its own tokenizer for a local model, litellm's otherwise)."""
     if _is_local(model):

@@ -16,6 +16,11 @@ class InvalidAnswerError(LLMError):
     """The model's answer did not parse or validate after the bounded number of re-asks."""
 
 
+class AnswerCutError(InvalidAnswerError):
+    """The provider stopped the answer at its token limit (finish_reason "length"), even when asked again
+    with more room."""
+
+
 class ProviderError(LLMError):
     """The provider refused or failed the call (after retries where a retry made sense)."""
 

@@ -2,9 +2,9 @@
 
 complete() = cache lookup -> the provider's async completion (litellm's, or the gateway's own simulator
 for sim/<domain>; retries with backoff on transient faults, a process-wide concurrency bound and optional
-rate limit) -> JSON parsed into the caller's pydantic model -> the caller's domain check -> a bounded
-re-ask that quotes the error. Validated answers are cached; usage is counted per (stage, role, model)
-in the workspace.
+rate limit; an answer cut at its token limit asked once more with twice the room) -> the JSON object found
+in the answer parsed into the caller's pydantic model -> the caller's domain check -> a bounded re-ask that
+quotes the error. Validated answers are cached; usage is counted per (stage, role, model) in the workspace.
 """
 
 from __future__ import annotations
@@ -18,18 +18,20 @@ import random
 import re
 import threading
 import time
-from collections.abc import AsyncIterator, Awaitable, Callable, Iterable
+from collections.abc import AsyncIterator, Awaitable, Callable, Iterable, Iterator
 from dataclasses import dataclass, field
-from typing import Any, Generic, TypeVar
+from types import UnionType
+from typing import Any, Generic, Literal, TypeVar, Union, get_args, get_origin
 
 import litellm
 from pydantic import BaseModel, ValidationError
 
 from uri_core.llm.cache import ResponseCache, request_key
-from uri_core.llm.context import ContextLengthError, fit, is_context_error
+from uri_core.llm.context import ContextLengthError, answer_reserve, fit, is_context_error, output_limit
 from uri_core.llm.credentials import check_credentials
 from uri_core.llm.errors import (
     FORMAT_ERROR,
+    AnswerCutError,
     InvalidAnswerError,
     LLMError,
     ProviderError,
@@ -44,6 +46,9 @@ litellm.drop_params = True
 litellm.telemetry = False
 
 T = TypeVar("T", bound=BaseModel)
+
+# max_tokens of the second ask when a provider's own default limit cut the answer (none was set)
+ROOM_AFTER_CUT = 8192
 
 TRANSIENT = (litellm.Timeout, litellm.RateLimitError, litellm.InternalServerError, litellm.ServiceUnavailableError,
              litellm.APIConnectionError, litellm.BadGatewayError)
@@ -165,19 +170,63 @@ async def prefect_quota(settings: Settings) -> AsyncIterator[None]:
 
 # ---------------------------------------------------------------- parsing
 
-_FENCE = re.compile(r"```(?:json)?\s*(.*?)```", re.DOTALL)
+# Reasoning a model writes before its answer: Qwen's <think>, Claude's <thinking> when asked to think aloud.
+_THINKING = re.compile(r"<(think|thinking)>.*?(?:</\1>|\Z)", re.DOTALL | re.IGNORECASE)
+_THINKING_END = re.compile(r"</think(?:ing)?>", re.IGNORECASE)
+_FENCE = re.compile(r"```([\w+-]*).*?```", re.DOTALL)
+_DECODER = json.JSONDecoder(strict=False)  # code strings written with raw newlines and tabs are accepted
+
+
+def without_thinking(text: str) -> str:
+    """The answer without its reasoning: no <think>/<thinking> block, and nothing before a closing tag
+    whose opening tag the chat template wrote into the prompt."""
+    text = _THINKING.sub("", text)
+    ends = list(_THINKING_END.finditer(text))
+    return text[ends[-1].end():] if ends else text
+
+
+def _object_starts(text: str) -> Iterator[int]:
+    """Each `{` of the text in order, those inside a code fence of another language than JSON last."""
+    code = [m.span() for m in _FENCE.finditer(text) if m[1] and not m[1].lower().startswith("json")] \
+        if "```" in text else []
+    later = []
+    at = text.find("{")
+    while at >= 0:
+        if any(a < at < b for a, b in code):
+            later.append(at)
+        else:
+            yield at
+        at = text.find("{", at + 1)
+    yield from later
+
+
+def find_json(text: str) -> tuple[int, int, Any]:
+    """Where the answer's JSON object starts and ends in `text`, and its value: the first `{` that starts a
+    complete JSON value, prose around it allowed. A `{` inside an earlier `{`'s broken value (a cut answer's
+    inner objects) is not taken for the answer. ValueError (the first broken value's) where none is found."""
+    first_error: ValueError | None = None
+    broken: list[tuple[int, int]] = []
+    for start in _object_starts(text):
+        if any(a < start < b for a, b in broken):
+            continue
+        try:
+            value, end = _DECODER.raw_decode(text, start)
+        except json.JSONDecodeError as err:
+            first_error = first_error or err
+            broken.append((start, err.pos))
+            continue
+        return start, end, value
+    raise first_error or ValueError("the answer holds no JSON object")
 
 
 def extract_json(text: str) -> str:
-    """The JSON object in a model's answer: the whole text, a fenced block, or the outermost braces."""
-    text = text.strip()
-    if text.startswith("{"):
-        return text
-    fenced = _FENCE.search(text)
-    if fenced:
-        return fenced.group(1).strip()
-    start, end = text.find("{"), text.rfind("}")
-    return text[start:end + 1] if 0 <= start < end else text
+    """The JSON object in a model's answer (see find_json), or the answer stripped where it holds none."""
+    text = without_thinking(text)
+    try:
+        start, end, _ = find_json(text)
+    except ValueError:
+        return text.strip()
+    return text[start:end]
 
 
 @functools.cache
@@ -186,22 +235,55 @@ def json_schema(model: type[BaseModel]) -> dict[str, Any]:
     return model.model_json_schema()
 
 
+def _literal_strings(annotation: Any) -> tuple[str, ...]:
+    """The strings a Literal annotation allows (those of each Literal in a union too)."""
+    if get_origin(annotation) is Literal:
+        return tuple(a for a in get_args(annotation) if isinstance(a, str))
+    if get_origin(annotation) in (Union, UnionType):
+        return tuple(s for arg in get_args(annotation) for s in _literal_strings(arg))
+    return ()
+
+
+@functools.cache
+def _literal_fields(model: type[BaseModel]) -> dict[str, tuple[str, ...]]:
+    """The model's top-level fields of Literal strings, each with the strings it allows."""
+    fields = {name: _literal_strings(info.annotation) for name, info in model.model_fields.items()}
+    return {name: allowed for name, allowed in fields.items() if allowed}
+
+
+def _fold_case(value: Any, allowed: tuple[str, ...]) -> Any:
+    """`value` spelled as the one allowed string it matches but for case and surrounding blanks."""
+    if not isinstance(value, str) or value in allowed:
+        return value
+    matches = [a for a in allowed if a.casefold() == value.strip().casefold()]
+    return matches[0] if len(matches) == 1 else value
+
+
 def parse_answer(text: str, model: type[T]) -> T:
     return parse_answer_extras(text, model)[0]
 
 
 def parse_answer_extras(text: str, model: type[T]) -> tuple[T, dict[str, Any]]:
     """The answer, and the top-level keys of its JSON object that the model does not have (set aside, not an
-    error: models add keys of their own; the simulated provider adds `sim_fault`)."""
-    raw = extract_json(text)
-    try:
-        data = json.loads(raw)
-    except ValueError:
-        return model.model_validate_json(raw), {}  # pydantic's error names what is wrong
-    extras = {}
-    if isinstance(data, dict):
-        extras = {k: data.pop(k) for k in list(data) if k not in model.model_fields}
+    error: models add keys of their own; the simulated provider adds `sim_fault`). The object is found as
+    find_json finds it, after any reasoning block; a top-level Literal field's value may differ in case."""
+    data: dict[str, Any] = find_json(without_thinking(text))[2]
+    extras = {k: data.pop(k) for k in list(data) if k not in model.model_fields}
+    for name, allowed in _literal_fields(model).items():
+        if name in data:
+            data[name] = _fold_case(data[name], allowed)
     return model.model_validate(data), extras
+
+
+def more_room(model: str, max_tokens: int | None, used: int) -> int | None:
+    """The max_tokens to ask again with after an answer of `used` tokens was cut: twice the limit that cut it,
+    or where none was set, twice what the answer used and at least ROOM_AFTER_CUT; never past the model's
+    known output limit. None where that is no more room than the cut answer had."""
+    limit = answer_reserve(model, max_tokens)  # a local model's default applies where none was set
+    room = 2 * limit if limit else max(ROOM_AFTER_CUT, 2 * used)
+    ceiling = output_limit(model)
+    room = min(room, ceiling) if ceiling else room
+    return room if room > max(limit, used) else None
 
 
 def _reask_message(error: str) -> dict[str, str]:
@@ -263,6 +345,7 @@ class Gateway:
         last_value: T | None = None
         last_extras: dict[str, Any] = {}
         last_error = ""
+        cut_answer: AnswerCutError | None = None
         # A malformed answer (cut JSON, a wrong field) and an answer the game rejects each get their own
         # `max_reasks` re-asks: a format error does not use up the re-asks of the content, so a run with wire
         # faults reaches the same final answers as one without.
@@ -277,7 +360,12 @@ class Gateway:
             if raw is not None:
                 self.cache.add_usage(stage, role, model, cache_hits=1)
             else:
-                raw = await self._send_once(stage, role, rm, messages, response_model, seed, key, cut, use_cache)
+                try:
+                    raw = await self._send_once(stage, role, rm, messages, response_model, seed, key, cut,
+                                                use_cache)
+                except AnswerCutError as err:  # asked again with more room already: no use quoting it
+                    cut_answer, last_error = err, str(err)
+                    break
             try:
                 value, extras = parse_answer_extras(raw, response_model)
             except (ValidationError, ValueError) as err:
@@ -302,8 +390,9 @@ class Gateway:
             messages = [*messages, {"role": "assistant", "content": raw}, _reask_message(last_error)]
         self.cache.add_usage(stage, role, model, never_valid=1)
         if last_value is None:
-            raise InvalidAnswerError(f"{role} answer from {model} still invalid after {tries} tries: {last_error}",
-                                     stage=stage, request_key=key)
+            raise cut_answer or InvalidAnswerError(
+                f"{role} answer from {model} still invalid after {tries} tries: {last_error}", stage=stage,
+                request_key=key)
         return Answer(value=last_value, valid=False, error=last_error, attempts=tries, model=model,
                       extras=last_extras)
 
@@ -391,7 +480,8 @@ class Gateway:
             kwargs["response_format"] = {"type": "json_schema", "json_schema": {
                 "name": response_model.__name__, "schema": json_schema(response_model), "strict": False}}
         s = self.settings
-        attempt = 0  # transient faults only: dropping JSON mode is no retry
+        attempt = 0  # transient faults only: dropping JSON mode is no retry, nor is asking a cut answer again
+        enlarged = False
         while True:
             async with self.limiter, prefect_quota(s):
                 try:
@@ -416,6 +506,9 @@ class Gateway:
                                              request_key=key) from err
                 except litellm.BadRequestError as err:
                     self.cache.add_usage(stage, role, model, failures=1)
+                    if is_context_error(err) and enlarged:
+                        raise AnswerCutError(f"{model} cut its answer, and a longer one does not fit its context "
+                                             f"window: {err}", stage=stage, request_key=key) from err
                     if is_context_error(err):
                         raise ContextLengthError(f"the prompt is too long for {model}: {err}", stage=stage,
                                                  request_key=key) from err
@@ -439,10 +532,28 @@ class Gateway:
                     if reply.finish_reason == "content_filter":
                         raise ContentFilterError(f"{model}'s content filter withheld the answer", stage=stage,
                                                  request_key=key)
+                    if reply.finish_reason == "length":
+                        kwargs["max_tokens"] = self._room_after_cut(stage, role, model, kwargs.get("max_tokens"),
+                                                                    reply.completion_tokens, key, enlarged)
+                        enlarged = True
+                        continue
                     content = reply.content
                     return content if isinstance(content, str) else json.dumps(content)
             await asyncio.sleep(delay)
             attempt += 1
+
+    def _room_after_cut(self, stage: str, role: str, model: str, max_tokens: int | None, used: int, key: str,
+                        enlarged: bool) -> int:
+        """The max_tokens to send a cut answer's request again with (the cut reply counted as a failed call);
+        AnswerCutError where it was cut with more room already, or the model has no more to give."""
+        self.cache.add_usage(stage, role, model, failures=1)
+        room = None if enlarged else more_room(model, max_tokens, used)
+        if room is None:
+            raise AnswerCutError(f"{model} stopped its answer at its token limit after {used} tokens "
+                                 f"(max_tokens {max_tokens or 'unset'})", stage=stage, request_key=key)
+        log.warning("[%s] %s cut its answer at %d tokens; asking again with max_tokens=%d", stage, model, used,
+                    room)
+        return room
 
 
 def open_gateway(settings: Settings, domain: str) -> Gateway:
