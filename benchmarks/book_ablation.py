@@ -6,12 +6,15 @@ simulated reader read (sentences read / not read, statements per kind) and the n
 checkpoint and of the behaviour policy the data came from against each opponent (minimax: the loss rate).
 With --report it prints an earlier run's table instead of running again.
 
-Run: python benchmarks/book_ablation.py [--domain tictactoe] [--workspace runs/book-ablation] [--report]
+With --reading it prints only what the reader reads of each book, the blind paraphrases included.
+
+Run: python benchmarks/book_ablation.py [--domain tictactoe] [--workspace runs/book-ablation] [--report | --reading]
 """
 
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import time
 from pathlib import Path
@@ -23,13 +26,17 @@ from uri_core.understand.ingest import ingest
 
 
 def reading_rows(domain: str) -> list[dict]:
+    """What the reader reads of each book: the game's, its ablation variants, and the blind paraphrases
+    (`envs/<game>/ablation/blind/*.md`, written by people who never saw the reader)."""
     game = load_domain(domain)
     grammar = game.sim_responder().grammar
+    books = {name: Path(book) if book else game.book_path() for name, (book, _) in book_variants(domain).items()
+             if name != NO_BOOK}
+    blind = Path(inspect.getfile(type(game))).parent / "ablation" / "blind"
+    books |= {f"blind: {path.stem}": path for path in sorted(blind.glob("*.md")) if path.name != "HOW.md"}
     rows = []
-    for name, (book, _) in book_variants(domain).items():
-        if name == NO_BOOK:
-            continue
-        report = reading_report(grammar, [s.text for s in ingest(Path(book) if book else game.book_path())])
+    for name, path in books.items():
+        report = reading_report(grammar, [s.text for s in ingest(path)])
         rows.append({"book": name, **{k: report[k] for k in ("sentences", "read", "not_read")},
                      **report["statements"]})
     return rows
@@ -55,6 +62,7 @@ def main() -> None:
     parser.add_argument("--preset", default="demo")
     parser.add_argument("--workspace", default="runs/book-ablation")
     parser.add_argument("--report", action="store_true", help="print the last run's table, do not run")
+    parser.add_argument("--reading", action="store_true", help="print only what the reader reads of each book")
     args = parser.parse_args()
     print("## What the reader read\n")
     rows = reading_rows(args.domain)
@@ -62,6 +70,8 @@ def main() -> None:
     for r in rows:
         print(f"| {r['book']} | {r['sentences']} | {r['read']} | {r['not_read']} | {r['policy']} | "
               f"{r['dynamics']} | {r['reward']} |")
+    if args.reading:
+        return
     started = time.perf_counter()
     if args.report:
         results = json.loads((Path(args.workspace) / "reports" / "book_ablations.json").read_text())
