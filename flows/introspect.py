@@ -112,7 +112,9 @@ def run_introspect(domain: str, settings: Settings) -> dict[str, Any]:
     penalty = penalty_report(a["rewards"], r_t, r_r, eta_t, eta_r)
     diagnostics = {"uncertainty": cfg.uncertainty, "r_t": summary(r_t), "r_r": summary(r_r), **penalty,
                    "ensemble": scores["ensemble"],
-                   "faults": fault_report(table.column("sim_fault").to_pylist(), *scores["std"], scores["residual"])}
+                   "faults": fault_report(table.column("sim_fault").to_pylist(), *scores["std"], scores["residual"],
+                                          keys=list(zip(table.column("state_json").to_pylist(),
+                                                        table.column("action").to_pylist(), strict=True)))}
     diagnostics["warnings"] = warnings(r_t, r_r, penalty)
     log.info("uncertainty (%s): R_T mean %.3f (cv %.2f), R_R mean %.3f (cv %.2f); eta_T %.4g, eta_R %.4g; mean "
              "penalty %.3f against the rewards' std %.3f", cfg.uncertainty, r_t.mean(), diagnostics["r_t"]["cv"],

@@ -426,3 +426,15 @@ def test_figure_6_has_real_states_of_each_game(game, tmp_path):
     imaginary = vectors + np.random.default_rng(0).normal(0, 0.1, vectors.shape).astype(np.float32)
     plot_tsne(imaginary, np.arange(60, dtype=float), vectors, tmp_path / "tsne.png")
     assert (tmp_path / "tsne.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_the_ceiling_of_a_state_action_score_is_its_groups_fault_rate():
+    from uri_core.introspect.diagnostics import auc, ceiling
+
+    rng = np.random.default_rng(0)
+    keys = rng.integers(0, 40, 4000).tolist()
+    rate = np.where(np.arange(40) < 10, 0.6, 0.05)          # a quarter of the (s, a) pairs err often
+    faults = rng.random(4000) < rate[keys]
+    best = auc(rate[keys], faults)                           # the true rate: the best an (s, a) score can do
+    assert abs(ceiling(keys, faults) - best) < 0.03
+    assert ceiling(list(range(4000)), faults) == 0.5         # no (s, a) repeats: nothing to go on

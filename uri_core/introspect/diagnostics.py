@@ -85,9 +85,26 @@ def penalty_report(rewards: np.ndarray, r_t: np.ndarray, r_r: np.ndarray, eta_t:
             "penalty_mean_over_reward_std": round(float(penalty.mean()) / reward_std, 4) if reward_std > 0 else None}
 
 
+def ceiling(keys: list[Any], positive: np.ndarray) -> float | None:
+    """The AUC of each row's leave-one-out fault rate among the rows of its (s, a): about the best any function
+    of (s, a) alone, such as R_T and R_R, can do (a row whose (s, a) occurs once scores the overall rate)."""
+    positive = np.asarray(positive, dtype=float)
+    groups: dict[Any, list[int]] = {}
+    for i, key in enumerate(keys):
+        groups.setdefault(key, []).append(i)
+    score = np.full(len(positive), positive.mean())
+    for rows in groups.values():
+        if len(rows) > 1:
+            total = positive[rows].sum()
+            score[rows] = (total - positive[rows]) / (len(rows) - 1)
+    return auc(score, positive.astype(bool))
+
+
 def fault_report(sim_fault: list[str], r_t: np.ndarray, r_r: np.ndarray,
-                 residual: tuple[np.ndarray, np.ndarray] | None = None) -> dict[str, Any] | None:
-    """How well the uncertainties rank the rows the simulated provider made wrong (AUC; 0.5 is chance)."""
+                 residual: tuple[np.ndarray, np.ndarray] | None = None,
+                 keys: list[Any] | None = None) -> dict[str, Any] | None:
+    """How well the uncertainties rank the rows the simulated provider made wrong (AUC; 0.5 is chance), and
+    with `keys` (one hashable (s, a) per row) the ceiling of any score that sees (s, a) alone."""
     faults = [set(f.split(",")) if f else set() for f in sim_fault]
     if not any(faults):
         return None
@@ -98,6 +115,8 @@ def fault_report(sim_fault: list[str], r_t: np.ndarray, r_r: np.ndarray,
                            "auc_r_t_state": auc(r_t, state), "auc_r_r_reward": auc(r_r, reward)}
     if residual is not None:
         out |= {"auc_residual_state": auc(residual[0], state), "auc_residual_reward": auc(residual[1], reward)}
+    if keys is not None:
+        out |= {"ceiling_state": ceiling(keys, state), "ceiling_reward": ceiling(keys, reward)}
     return {k: round(v, 4) if isinstance(v, float) else v for k, v in out.items()}
 
 
