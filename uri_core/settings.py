@@ -140,7 +140,7 @@ class EvaluateSettings(BaseModel):
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
     # The demo trains shorter, faster (lr) and less conservatively (alpha 5: at the paper's 60 the policy
-    # stays closer to the behaviour it learns from; README, "Measured results", has both).
+    # stays closer to the behaviour it learns from; docs/introspection.md has both).
     "demo": {
         "introspect": {"n_ens": 5, "ens_epochs": 30, "steps": 4000, "checkpoint_interval": 500, "lr": 3e-4,
                        "alpha": 5.0},
