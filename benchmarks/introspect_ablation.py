@@ -7,15 +7,19 @@ simulated provider injected (AUC). Asserts nothing.
     python benchmarks/introspect_ablation.py WORKSPACE [--domain tictactoe] [--preset demo] [--seeds 1 2 3 4 5]
                                              [--out FILE.jsonl]
 
-The workspace must hold rehearsed data (for example `uri run tictactoe --preset demo` with
-URI_REHEARSE__CHECK_DYNAMICS=false URI_SIM__DYNAMICS_ERROR_RATE=0.3 URI_SIM__REWARD_ERROR_RATE=0.3).
+WORKSPACE holds rehearsed data. Without it (as `make bench` runs it) the protocol's data are made first in
+runs/introspect-ablation: the demo with the game's check off and the simulated errors at 0.3
+(benchmarks/results/introspection/PROTOCOL.md).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -43,6 +47,21 @@ def trainable(table, n_actions):
     return table.filter(pc.and_(pc.greater_equal(actions, 0), pc.less(actions, n_actions)))
 
 
+PROTOCOL_ENV = {"URI_REHEARSE__CHECK_DYNAMICS": "false", "URI_SIM__DYNAMICS_ERROR_RATE": "0.3",
+                "URI_SIM__REWARD_ERROR_RATE": "0.3"}
+
+
+def protocol_data(domain: str, preset: str) -> Path:
+    """The protocol's workspace, understood and rehearsed here where it holds no imaginary data yet."""
+    workspace = Path("runs") / "introspect-ablation"
+    if not list((workspace / "datasets" / "imaginary").glob("batch-*.parquet")):
+        env = {**os.environ, **PROTOCOL_ENV}
+        for stage in ("understand", "rehearse"):
+            subprocess.run([str(Path(sys.executable).parent / "uri"), stage, domain, "--preset", preset,
+                            "--workspace", str(workspace)], env=env, check=True)
+    return workspace
+
+
 def interval(values: list[float]) -> tuple[float, float]:
     if len(values) < 2:
         return (float("nan"), float("nan"))
@@ -53,13 +72,15 @@ def interval(values: list[float]) -> tuple[float, float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("workspace", type=Path)
+    ap.add_argument("workspace", type=Path, nargs="?")
     ap.add_argument("--domain", default="tictactoe")
     ap.add_argument("--preset", default="demo")
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
     ap.add_argument("--out", type=Path)
     args = ap.parse_args()
 
+    if args.workspace is None:
+        args.workspace = protocol_data(args.domain, args.preset)
     domain = load_domain(args.domain)
     table = trainable(read_dataset(args.workspace / "datasets" / "imaginary"), domain.n_actions)
     a = arrays(table)
@@ -72,7 +93,8 @@ def main() -> None:
         ens = fit_ensemble(a["obs"], a["actions"], a["next_obs"], a["rewards"], domain.n_actions, cfg, seed)
         scores = {"ciql": uncertainties(ens, a["obs"], a["actions"]),
                   "ciql-residual": residual_scores(ens, a["obs"], a["actions"], a["next_obs"], a["rewards"])}
-        faults = fault_report(table.column("sim_fault").to_pylist(), *scores["ciql"], scores["ciql-residual"])
+        keys = list(zip(table.column("state_json").to_pylist(), table.column("action").to_pylist(), strict=True))
+        faults = fault_report(table.column("sim_fault").to_pylist(), *scores["ciql"], scores["ciql-residual"], keys)
         print(f"seed {seed}: ensemble {time.perf_counter() - started:.0f} s, {ens.fit_log.epochs} epochs; faults "
               f"{json.dumps(faults)}", flush=True)
         for variant in VARIANTS:
