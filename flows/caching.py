@@ -41,7 +41,7 @@ from uri_core.settings import Settings
 TASK_RETRIES = 2
 
 # The settings an LLM call's answer depends on (the simulator's through its answer rates).
-LLM_SETTINGS = ("model", "models", "api_base", "temperature", "seed", "max_reasks", "prompt_version", "sim")
+LLM_SETTINGS = ("model", "models", "api_base", "temperature", "extra", "seed", "max_reasks", "prompt_version", "sim")
 
 GAME = "<game>"  # the package of the game's Domain class
 STAGE_MODULES: dict[str, tuple[str, ...]] = {

@@ -47,7 +47,7 @@ def run_pipeline(domain: str, settings: Settings, book: str | None = None) -> di
                                 **({"reading": understood["reading"]} if "reading" in understood else {}))
     stages["rehearse"].update({k: rehearsed[k] for k in ("transitions", "trajectories",
                                                          "trajectories_with_transitions", "valid_fraction",
-                                                         "calls_per_transition")})
+                                                         "calls_per_transition", "instantiate_failures")})
     stages["introspect"].update({k: introspected[k] for k in ("r_t_mean", "r_r_mean", "steps")})
     run_usage = [row for s in stages.values() for row in s.pop("usage")]
     summary = {

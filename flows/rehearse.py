@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import logging
 import time
-from typing import Any
+from collections import Counter
+from typing import Any, NamedTuple
 
 from prefect import flow, get_run_logger, task
 from prefect.artifacts import create_markdown_artifact, create_progress_artifact, update_progress_artifact
@@ -29,14 +31,34 @@ def scope_task(domain: str, settings: Settings, kind: str, pieces: list[Knowledg
     return rt.gateway.run(scope_kind(pieces, kind, rt.gateway, rt.domain, settings))
 
 
+class RolloutBatch(NamedTuple):
+    """One batch's transitions, and per kind the instantiations in it that never gave usable code."""
+
+    transitions: list[Transition]
+    instantiate_failures: dict[str, int]
+
+
 @task(task_run_name="rollout batch {batch} ({first}-{last})")
 def rollout_task(domain: str, settings: Settings, batch: int, first: int, last: int, ids: list[str],
-                 initial_states: list[dict], knowledge_ids: list[str]) -> list[Transition]:
+                 initial_states: list[dict], knowledge_ids: list[str]) -> RolloutBatch:
     """`knowledge_ids` is in the inputs so that new knowledge invalidates cached rollouts."""
     rt = runtime(domain, settings)
     retriever = Retriever(rt.store, rt.embedder, settings.rehearse.retrieval, settings.rehearse.n_ret)
     r = Rehearsal(rt.domain, rt.gateway, retriever, settings)
-    return rt.gateway.run(rollout_batch(r, ids, initial_states))
+    transitions = rt.gateway.run(rollout_batch(r, ids, initial_states))
+    return RolloutBatch(transitions, dict(r.instantiate_failures))
+
+
+def instantiate_failures(batches: list[dict[str, int]], log: logging.Logger | logging.LoggerAdapter) -> dict[str, int]:
+    """Per kind (every kind named, 0 where none failed), the batches' instantiations that never validated;
+    a warning in `log` where there are any."""
+    total: Counter[str] = Counter({k: 0 for k in KINDS})
+    for failures in batches:
+        total.update(failures)
+    if any(total.values()):
+        log.warning("instantiations that never gave valid code, per kind (their steps went without that "
+                    "knowledge): %s", dict(total))
+    return dict(total)
 
 
 def dataset_dir(settings: Settings):
@@ -80,8 +102,11 @@ def run_rehearse(domain: str, settings: Settings) -> dict[str, Any]:
     progress = create_progress_artifact(progress=0.0, key="rehearse-progress",
                                         description=f"rollout batches of {domain}")
     folder = dataset_dir(settings)
+    failures = []
     for done, (b, fut) in enumerate(zip(range(len(batches)), futures, strict=True), start=1):
-        write_batch(folder, b, fut.result())
+        result = fut.result()
+        write_batch(folder, b, result.transitions)
+        failures.append(result.instantiate_failures)
         update_progress_artifact(progress, progress=100.0 * done / len(batches))
     # drop files of batches beyond this run's count (a smaller re-run must not keep old data)
     for stale in sorted(folder.glob("batch-*.parquet"))[len(batches):]:
@@ -90,7 +115,8 @@ def run_rehearse(domain: str, settings: Settings) -> dict[str, Any]:
     table = read_dataset(folder)
     # trajectories rolled out, and (in the dataset summary) those with at least one transition: a model whose
     # first answer never parses leaves a trajectory empty
-    summary = {"trajectories": cfg.trajectories, **dataset_summary(table)}
+    summary = {"trajectories": cfg.trajectories, **dataset_summary(table),
+               "instantiate_failures": instantiate_failures(failures, log)}
     usage = usage_delta(before, usage_rows(rt, "rehearse"))
     per_role = {u["role"]: round(u["calls"] / max(1, summary["transitions"]), 3) for u in usage}
     summary.update({"calls_per_transition": per_role, "usage": usage,

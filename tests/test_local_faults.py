@@ -18,6 +18,7 @@ from uri_core.llm import context, local
 from uri_core.llm.context import ContextLengthError
 from uri_core.llm.gateway import ContentFilterError, Gateway
 from uri_core.llm.providers import _set_provider
+from uri_core.llm.roles import ROLE_DEFAULTS
 from uri_core.settings import RoleModel, Settings
 
 
@@ -245,3 +246,46 @@ def test_close_all_frees_every_model_but_one_still_generating(monkeypatch: pytes
     assert (idle.closed, busy.closed) == (1, 0) and not local._models and not local._run_locks
     local.close_all()  # closing again closes nothing twice
     assert idle.closed == 1
+
+
+# ---------------------------------------------------------------- each role's call parameters on the wire
+
+def test_a_role_is_sent_its_default_temperature_and_max_tokens(clean_env: Path, tmp_path: Path) -> None:
+    provider = Recorder(lambda messages, params: _reply(json.dumps({"paragraphs": 1})))
+    _set_provider("recorder", provider)
+    _gateway(tmp_path, "recorder/m").complete(stage="understand", role="extract", messages=_messages(1),
+                                              response_model=Count)
+    _gateway(tmp_path / "own", "recorder/m", temperature=0.6, max_tokens=300).complete(
+        stage="understand", role="extract", messages=_messages(1), response_model=Count)
+    sent = [(s["params"]["temperature"], s["params"]["max_tokens"]) for s in provider.sent]
+    assert sent == [(ROLE_DEFAULTS["extract"].temperature, ROLE_DEFAULTS["extract"].max_tokens), (0.6, 300)]
+
+
+# ---------------------------------------------------------------- the window that counts, and the refusal
+
+def test_the_refusal_names_the_role_the_prompt_and_the_window(clean_env: Path, tmp_path: Path) -> None:
+    gateway = _gateway(tmp_path, "openai/gpt-4o-mini", extra={"max_input_tokens": 100})
+    messages = _messages(3)
+    used = context.token_counter("openai/gpt-4o-mini")(messages)
+    with pytest.raises(ContextLengthError, match=rf"the extract prompt of {used} tokens does not fit "
+                                                 r"openai/gpt-4o-mini's context window of 100 tokens"):
+        gateway.complete(stage="understand", role="extract", messages=messages, response_model=Count)
+    assert not any(row["calls"] for row in gateway.usage())
+
+
+def test_an_ollama_window_is_its_configured_num_ctx_and_holds_the_answer(clean_env: Path, tmp_path: Path) -> None:
+    assert context.context_window("ollama/qwen2.5", {"num_ctx": 16384}) == 16384
+    assert context.context_window("ollama_chat/qwen2.5", {}) == context.OLLAMA_DEFAULT_NUM_CTX
+    assert context.context_window("ollama/qwen2.5", {"num_ctx": 16384, "max_input_tokens": 2000}) == 2000
+    messages = _messages(3)
+    used = context.token_counter("ollama/qwen2.5")(messages)
+    # the prompt fits num_ctx, but not with the answer's max_tokens beside it
+    assert context.fit("ollama/qwen2.5", messages, max_tokens=100, extra={"num_ctx": used + 100}) == messages
+    gateway = _gateway(tmp_path, "ollama/qwen2.5", max_tokens=100, extra={"num_ctx": used + 50})
+    with pytest.raises(ContextLengthError, match=rf"the extract prompt of {used} tokens does not fit "
+                                                 rf"ollama/qwen2.5's context window of {used + 50} tokens \(100 "
+                                                 r"kept for the answer\); .*models\.extract\.extra\.num_ctx"):
+        gateway.complete(stage="understand", role="extract", messages=messages, response_model=Count)
+    with pytest.raises(ContextLengthError, match=rf"window of {context.OLLAMA_DEFAULT_NUM_CTX} tokens.*none is set"):
+        context.fit("ollama/qwen2.5", _messages(80), role="dynamics")
+    assert not any(row["calls"] for row in gateway.usage())  # refused before sending: no server was needed

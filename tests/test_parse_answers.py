@@ -173,8 +173,9 @@ def test_a_cut_answer_is_asked_again_with_twice_the_room(clean_env: Path, tmp_pa
     assert (u["calls"], u["failures"], u["reasks"], u["valid_first"]) == (2, 1, 0, 1)
 
 
-def test_a_cut_answer_without_max_tokens_gets_the_default_room(clean_env: Path, tmp_path: Path):
-    gateway, provider = _scripted_gateway(tmp_path, _cut_below(ROOM_AFTER_CUT), max_tokens=None)
+def test_a_cut_answer_with_no_max_tokens_sent_gets_the_default_room(clean_env: Path, tmp_path: Path):
+    """max_tokens 0 sends none: the provider's own limit applies, and a cut answer gets ROOM_AFTER_CUT."""
+    gateway, provider = _scripted_gateway(tmp_path, _cut_below(ROOM_AFTER_CUT), max_tokens=0)
     assert _ask(gateway).valid
     assert [m for _, m in provider.sent] == [None, ROOM_AFTER_CUT]
 

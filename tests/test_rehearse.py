@@ -1,10 +1,13 @@
-"""Rehearsing: retrieval by scope and by plain vectors, re-asks of invalid actions, and imaginary rollouts
-checked against the real Tic-Tac-Toe game."""
+"""Rehearsing: retrieval by scope and by plain vectors, re-asks of invalid actions and of rewards outside the
+game's range, instantiations that never validate, and imaginary rollouts checked against the real Tic-Tac-Toe
+game."""
 
 from __future__ import annotations
 
 import asyncio
+import logging
 import random
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -14,11 +17,13 @@ import pytest
 from envs.tictactoe import game
 from envs.tictactoe.env import TicTacToeEnv
 from envs.tictactoe.sim import GRAMMAR, TicTacToeResponder
+from flows.rehearse import instantiate_failures, rollout_task
 from uri_core.domain import Opponent, load_domain
 from uri_core.embed import Embedder
 from uri_core.llm.cache import ResponseCache
 from uri_core.llm.gateway import Gateway
 from uri_core.llm.sim import SimEngine, SimRequest
+from uri_core.llm.sim_combined import WithCombinedRole
 from uri_core.rehearse.retrieve import Retriever
 from uri_core.rehearse.rollout import Rehearsal, rollout, rollout_batch, trajectory_ids
 from uri_core.rehearse.scope import scope_kind, scope_text
@@ -319,3 +324,96 @@ def test_sim_fault_names_exactly_what_the_simulated_provider_injected(workspace:
     sound = [t for t in rows if not any("state" in u.sim_fault for u in rows
                                         if u.trajectory_id == t.trajectory_id and u.step < t.step)]
     assert all(("state" in t.sim_fault) == (not t.state_valid) for t in sound)
+
+
+# ---------------------------------------------------------------- rewards outside the game's range
+
+class RewardOf(TicTacToeResponder):
+    """Scores every move `value` until it has been re-asked `honest_after` times (never where None), and keeps
+    the feedback of each re-ask."""
+
+    def __init__(self, value: float, honest_after: int | None = None) -> None:
+        self.value, self.honest_after = value, honest_after
+        self.feedback: list[str] = []
+
+    def _reward(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
+        if request.feedback:
+            self.feedback.append(request.feedback)
+        if self.honest_after is not None and request.attempt >= self.honest_after:
+            return super()._reward(request, rng, sim)
+        return {"thought": "A great move.", "reward": self.value}
+
+
+def test_a_reward_outside_the_games_range_is_reasked_and_then_flagged(workspace: Path,
+                                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    assert D.sim_info.reward_range == (-2, 2)
+    seven = RewardOf(7)
+    monkeypatch.setattr(SimEngine, "responder", lambda self, domain: seven)
+    r = make(workspace, max_reasks=2)
+    out = r.gateway.run(rollout(r, "t-seven", D.initial_states(1, 0)[0]))
+    assert len(out) > 1  # a wrong reward flags its step; the trajectory goes on from the sound next state
+    assert all(t.reward == 7 and not t.reward_valid and t.action_valid and t.state_valid for t in out)
+    reward = rehearse_usage(r, "reward")
+    assert (reward["calls"], reward["reasks"], reward["never_valid"]) == (3 * len(out), 2 * len(out), len(out))
+    assert len(seven.feedback) == 2 * len(out)
+    assert all("reward 7 is outside the game's reward range [-2, 2]" in f for f in seven.feedback)
+
+
+def test_a_reward_back_in_range_after_a_reask_is_valid(workspace: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(SimEngine, "responder", lambda self, domain: RewardOf(7, honest_after=1))
+    r = make(workspace)
+    ids = trajectory_ids("tictactoe", 0, 3)
+    out = r.gateway.run(rollout_batch(r, ids, D.initial_states(3, 0)))
+    for tid in ids:
+        check_against_game([t for t in out if t.trajectory_id == tid])  # the book's rewards, each valid
+    reward = rehearse_usage(r, "reward")
+    assert reward["reasks"] == reward["valid_after_reask"] == len(out)
+
+
+def test_the_combined_answers_reward_is_checked_too(workspace: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    seven = RewardOf(7)
+    monkeypatch.setattr(SimEngine, "responder", lambda self, domain: WithCombinedRole(seven))
+    r = make(workspace, max_reasks=1, rehearse=RehearseSettings(dynamics_reward=True))
+    out = r.gateway.run(rollout(r, "t-combined", D.initial_states(1, 0)[0]))
+    assert len(out) > 1 and all(t.state_valid and not t.reward_valid and t.reward == 7 for t in out)
+    assert all(out[i + 1].state == out[i].next_state for i in range(len(out) - 1))  # its sound state is used
+    assert rehearse_usage(r, "dynamics")["reasks"] == len(out) and seven.feedback
+
+
+# ---------------------------------------------------------------- instantiations that never validate
+
+class NoRewardCode(TicTacToeResponder):
+    """Instantiates the reward knowledge without its code: that answer never validates."""
+
+    def _instantiate(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
+        answer = super()._instantiate(request, rng, sim)
+        return {"thought": answer["thought"]} if request.sections.get("knowledge_type", "").strip() == "reward" \
+            else answer
+
+
+def test_an_instantiation_that_never_validates_is_counted_per_kind(workspace: Path,
+                                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(SimEngine, "responder", lambda self, domain: NoRewardCode())
+    r = make(workspace)
+    out = r.gateway.run(rollout_batch(r, trajectory_ids("tictactoe", 0, 3), D.initial_states(3, 0)))
+    assert r.instantiate_failures == Counter({"reward": 3})  # one instantiation per trajectory over the horizon
+    assert out and {t.reward for t in out} == {0.0}  # the reward model went on without reward knowledge
+    assert rehearse_usage(r, "instantiate")["never_valid"] == 3
+
+
+def test_the_stage_reports_and_warns_of_instantiations_that_never_validate(
+        workspace: Path, monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture) -> None:
+    monkeypatch.setattr(SimEngine, "responder", lambda self, domain: NoRewardCode())
+    r = make(workspace)
+    batch = rollout_task.fn("tictactoe", r.settings, 0, 0, 1, trajectory_ids("tictactoe", 0, 2),
+                            D.initial_states(2, 0), [])
+    assert batch.transitions and batch.instantiate_failures == {"reward": 2}
+    log = logging.getLogger("test.rehearse")
+    with caplog.at_level(logging.WARNING, logger="test.rehearse"):
+        total = instantiate_failures([batch.instantiate_failures, {"policy": 1, "reward": 1}], log)
+    assert total == {"policy": 1, "dynamics": 0, "reward": 3}
+    assert "never gave valid code" in caplog.text and "'reward': 3" in caplog.text
+    caplog.clear()
+    with caplog.at_level(logging.WARNING, logger="test.rehearse"):
+        assert instantiate_failures([{}, {}], log) == dict.fromkeys(KINDS, 0)
+    assert not caplog.text

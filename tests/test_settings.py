@@ -1,11 +1,13 @@
-"""Settings: URI_ environment, nested URI_SIM__..., uri.toml, presets under explicit values, bad input."""
+"""Settings: URI_ environment, nested URI_SIM__..., uri.toml, presets under explicit values, bad input, and
+each LLM role's call parameters (its defaults under what the user sets)."""
 
 from __future__ import annotations
 
 import pytest
 from pydantic import ValidationError
 
-from uri_core.settings import Settings, load_settings
+from uri_core.llm.roles import ROLE_DEFAULTS
+from uri_core.settings import ROLES, RoleModel, Settings, load_settings
 
 
 def test_defaults_are_the_papers_table_5(clean_env):
@@ -57,3 +59,45 @@ def test_unknown_role_preset_field_and_fault_total_are_rejected(clean_env):
         Settings(concurrencyy=3)
     with pytest.raises(ValidationError, match="add up to 1.20"):
         Settings(sim={"exception_rate": 0.6, "drop_rate": 0.6})
+
+
+# ---------------------------------------------------------------- per-role call parameters
+
+LOW = ("extract", "scope", "dynamics", "reward")
+
+
+def test_every_role_has_a_default_temperature_and_max_tokens(clean_env):
+    s = Settings()
+    assert set(ROLE_DEFAULTS) == set(ROLES)
+    roles = {role: s.role(role, "football") for role in ROLES}
+    assert all(roles[r].temperature <= 0.2 for r in LOW)
+    assert all(roles[r].temperature > 0.2 for r in ROLES if r not in LOW)
+    assert {r: roles[r].max_tokens for r in ROLES} == {r: d.max_tokens for r, d in ROLE_DEFAULTS.items()}
+    assert roles["dynamics"].max_tokens >= 2 * 900  # a football state is ~900 tokens, and a thought comes first
+    assert roles["extract"].max_tokens >= roles["policy"].max_tokens >= roles["reward"].max_tokens
+
+
+def test_a_temperature_the_user_sets_wins_over_the_role_defaults(clean_env, monkeypatch):
+    everywhere = Settings(temperature=0.7)  # the value every role had before it had defaults of its own
+    assert {everywhere.role(r, "tictactoe").temperature for r in ROLES} == {0.7}
+    monkeypatch.setenv("URI_TEMPERATURE", "0.4")
+    assert {Settings().role(r, "tictactoe").temperature for r in ROLES} == {0.4}
+    mixed = Settings(models={"reward": RoleModel(temperature=0.9, max_tokens=64), "policy": RoleModel(max_tokens=0)})
+    reward, policy, dynamics = (mixed.role(r, "tictactoe") for r in ("reward", "policy", "dynamics"))
+    assert (reward.temperature, reward.max_tokens) == (0.9, 64)        # the role's own values first
+    assert (policy.temperature, policy.max_tokens) == (0.4, 0)         # 0: no max_tokens is sent
+    assert (dynamics.temperature, dynamics.max_tokens) == (0.4, ROLE_DEFAULTS["dynamics"].max_tokens)
+
+
+def test_role_defaults_survive_the_settings_json_round_trip(clean_env):
+    """Flows hand settings on as JSON (flows.common.runtime): an unset temperature must stay unset there."""
+    for settings in (Settings(), Settings(temperature=0.9)):
+        again = Settings.model_validate_json(settings.model_dump_json())
+        assert [again.role(r, "tictactoe") for r in ROLES] == [settings.role(r, "tictactoe") for r in ROLES]
+    assert Settings.model_validate_json(Settings().model_dump_json()).role("scope", "tictactoe").temperature == 0.0
+
+
+def test_top_level_extra_goes_to_every_role_under_the_roles_own(clean_env):
+    s = Settings(extra={"num_ctx": 8192, "top_p": 0.9}, models={"dynamics": RoleModel(extra={"num_ctx": 16384})})
+    assert s.role("dynamics", "football").extra == {"num_ctx": 16384, "top_p": 0.9}
+    assert s.role("policy", "football").extra == {"num_ctx": 8192, "top_p": 0.9}

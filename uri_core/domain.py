@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, model_validator
 
 if TYPE_CHECKING:
     import gymnasium
@@ -48,6 +48,13 @@ class SimInfo(BaseModel):
     hints: dict[str, str]                   # role (policy|dynamics|reward) -> hints for inference
     inference_format_example: dict[str, str]
     scope_fields: str                       # what a scope lists for this game (prompts 13/14)
+    reward_range: tuple[float, float] | None = None  # (lowest, highest) reward a move can get; None: unbounded
+
+    @model_validator(mode="after")
+    def _check_reward_range(self) -> SimInfo:
+        if self.reward_range is not None and self.reward_range[0] > self.reward_range[1]:
+            raise ValueError(f"reward_range {list(self.reward_range)} has its lowest reward above its highest")
+        return self
 
     @classmethod
     def load(cls, path: Path) -> SimInfo:

@@ -18,11 +18,21 @@ from pydantic_settings import (
     TomlConfigSettingsSource,
 )
 
-ROLES = ("extract", "aggregate", "scope", "instantiate", "policy", "dynamics", "reward", "agent")
+from uri_core.llm.roles import ROLE_DEFAULTS
+
+ROLES = tuple(ROLE_DEFAULTS)
 
 
 class RoleModel(BaseModel):
-    """The model and call parameters of one LLM role; unset fields fall back to the top-level ones."""
+    """The model and call parameters of one LLM role (`models.<role>`); a field left unset falls back.
+
+    Precedence, highest first (Settings.role resolves it):
+    - model, api_base, timeout_s: this role's value, then the top-level one;
+    - temperature: this role's value, then the top-level `temperature` where one is set, then the role's
+      default (uri_core.llm.roles.ROLE_DEFAULTS: low for extract, scope, dynamics and reward);
+    - max_tokens: this role's value, then the role's default; 0 sends none (the provider's own limit);
+    - extra: the top-level `extra` with this role's keys over it.
+    """
 
     model: str | None = None
     api_base: str | None = None
@@ -205,6 +215,8 @@ def _deep_merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
 
 
 class Settings(BaseSettings):
+    """Every setting of a run. How one LLM role's model and call parameters are found: see RoleModel."""
+
     model_config = SettingsConfigDict(env_prefix="URI_", env_nested_delimiter="__", toml_file="uri.toml",
                                       extra="forbid")
 
@@ -216,7 +228,11 @@ class Settings(BaseSettings):
     models: dict[str, RoleModel] = Field(default_factory=dict, description="per-role overrides, keys in ROLES")
     embedding_model: str = "local/all-minilm-l6-v2"
     api_base: str | None = None
-    temperature: float = 0.7
+    temperature: float | None = Field(
+        default=None, description="sampling temperature of every role whose own is not set; unset (None), each "
+                                  "role samples at its default (uri_core.llm.roles)")
+    extra: dict[str, Any] = Field(default_factory=dict, description="litellm keyword arguments for every role "
+                                  "(Ollama: num_ctx); a role's own extra wins key by key")
     seed: int = 0
     concurrency: int = 16
     requests_per_second: float | None = None
@@ -272,14 +288,20 @@ class Settings(BaseSettings):
         if role not in ROLES:
             raise ValueError(f"unknown role {role!r}; roles are {', '.join(ROLES)}")
         override = self.models.get(role, RoleModel())
+        default = ROLE_DEFAULTS[role]
         return RoleModel(
             model=(override.model or self.model).format(domain=domain),
             api_base=override.api_base or self.api_base,
-            temperature=self.temperature if override.temperature is None else override.temperature,
-            max_tokens=override.max_tokens,
+            temperature=_first_set(override.temperature, self.temperature, default.temperature),
+            max_tokens=_first_set(override.max_tokens, default.max_tokens),
             timeout_s=override.timeout_s or self.timeout_s,
-            extra=override.extra,
+            extra={**self.extra, **override.extra},
         )
+
+
+def _first_set(*values: Any) -> Any:
+    """The first value that is not None (0 and 0.0 are values)."""
+    return next(v for v in values if v is not None)
 
 
 def load_settings(**overrides: Any) -> Settings:

@@ -90,6 +90,8 @@ inference_format_example:
   dynamics: '{"thought": "the ball and player 3 are in the zone [9,4], the active player controls the ball and goes top, the Right team has a very low chance to intercept, so the ball will be in the zone [9,5] in the next step.", "next_state": {"...": "every key of state_json, updated"}, "terminal": false}'
   reward: '{"thought": "give your thought to generate the dense reward of the current step''s action and state, based on the reward code above.", "reward": 1}'
   agent: '{"thought": "the ball is one zone to the east, so I run right.", "action": 5}'
+# The reward hint's scale: one of -2, -1, 0, 1 or 2 (the simulated reward model clamps to it too).
+reward_range: [-2, 2]
 scope_fields: >-
   the game mode, which team owns the ball, the active player's role and zone (own half, midfield, final third,
   penalty area, wing or centre), the ball's zone and direction, the score and time, and how close the

@@ -66,6 +66,8 @@ inference_format_example:
     Expected output format: {"thought": "Given the board state [0,1,2,0,0,0,0,0,0], the action to place X in the
     center, and the observed next state [0,1,2,0,1,0,0,0,2]. With X's placement resulting in no immediate win
     or loss and the game still in play, the reward for this action should be 0.", "reward": 0}
+# The reward hint's scale: +2 a winning move ... -2 a move leading to a loss.
+reward_range: [-2, 2]
 scope_fields: >-
   "board: [(?), (?), (?), (?), (?), (?), (?), (?), (?)]", where "?" is replaced with the preferred values of
   each cell (0, 1, 2) or "any" if all values are suitable, and "player_turn: [?]" with the preferred player(s).

@@ -1,5 +1,11 @@
 """Context-length handling: a prompt too long for its model is cut at a paragraph boundary (where the
-caller names a section that may be cut) or refused with a clear message, never sent to fail."""
+caller names a section that may be cut) or refused with a clear message, never sent to fail.
+
+The window is the role's configured one where it has one (extra.max_input_tokens; for Ollama extra.num_ctx,
+which is also sent to the server), else the model's own. Ollama's window holds the answer too, and a
+prompt past it is cut by the server without a word, so an Ollama model with no window configured is held to
+Ollama's smallest default.
+"""
 
 from __future__ import annotations
 
@@ -13,6 +19,10 @@ from uri_core.llm.errors import ProviderError
 
 Messages = list[dict[str, Any]]
 
+OLLAMA_PREFIXES = ("ollama/", "ollama_chat/")
+# Ollama's num_ctx where neither the request nor the server sets one (its default below 24 GiB of VRAM)
+OLLAMA_DEFAULT_NUM_CTX = 4096
+
 
 class ContextLengthError(ProviderError):
     """The prompt does not fit the model's context window."""
@@ -22,11 +32,24 @@ def _is_local(model: str) -> bool:
     return model.startswith("local/")
 
 
+def _is_ollama(model: str) -> bool:
+    return model.startswith(OLLAMA_PREFIXES)
+
+
+def _window_holds_answer(model: str, extra: dict[str, Any]) -> bool:
+    """Whether the window is a llama.cpp context, shared by the prompt and the answer (a local model's n_ctx,
+    Ollama's num_ctx), rather than a limit on the prompt alone (max_input_tokens)."""
+    return _is_local(model) or (_is_ollama(model) and not extra.get("max_input_tokens"))
+
+
 def context_window(model: str, extra: dict[str, Any] | None = None) -> int | None:
-    """The most prompt tokens `model` takes, where known: the GGUF's n_ctx, or litellm's max_input_tokens."""
+    """The most prompt tokens `model` takes, where known: the configured max_input_tokens, the GGUF's n_ctx,
+    Ollama's num_ctx (configured, or its default), or litellm's max_input_tokens."""
     extra = extra or {}
     if extra.get("max_input_tokens"):
         return int(extra["max_input_tokens"])
+    if _is_ollama(model):
+        return int(extra.get("num_ctx") or OLLAMA_DEFAULT_NUM_CTX)
     if _is_local(model):
         from uri_core.llm import local
         return local.context_window(model, extra.get("n_ctx"))
@@ -91,13 +114,15 @@ def answer_reserve(model: str, max_tokens: int | None) -> int:
 
 
 def fit(model: str, messages: Messages, *, max_tokens: int | None = None, cut: str | None = None,
-        extra: dict[str, Any] | None = None, stage: str = "") -> Messages:
+        extra: dict[str, Any] | None = None, stage: str = "", role: str = "") -> Messages:
     """`messages` if they fit the model's window less the answer's tokens; else, where `cut` names a
-    section, that section cut at the last paragraph boundary that fits; else ContextLengthError."""
+    section, that section cut at the last paragraph boundary that fits; else ContextLengthError, which names
+    the role, the prompt's tokens and the window."""
+    extra = extra or {}
     window = context_window(model, extra)
     if window is None:
         return messages
-    reserve = answer_reserve(model, max_tokens) if _is_local(model) else 0
+    reserve = answer_reserve(model, max_tokens) if _window_holds_answer(model, extra) else 0
     budget = window - reserve
     count = token_counter(model, extra)
     used = count(messages)
@@ -111,9 +136,17 @@ def fit(model: str, messages: Messages, *, max_tokens: int | None = None, cut: s
                 return shorter
     where = f" even cut to one paragraph of <{cut}>" if cut else ""
     raise ContextLengthError(
-        f"prompt of {used} tokens does not fit {model}'s context window of {window} tokens "
-        f"({reserve} kept for the answer){where}; use a model with a longer context, or shorter input "
-        f"(understand.max_segment_chars)", stage=stage)
+        f"the {role or 'LLM'} prompt of {used} tokens does not fit {model}'s context window of {window} tokens "
+        f"({reserve} kept for the answer){where}; {_longer_window_hint(model, role, extra)}", stage=stage)
+
+
+def _longer_window_hint(model: str, role: str, extra: dict[str, Any]) -> str:
+    """What the user can do about a prompt too long for the window."""
+    if _is_ollama(model) and not extra.get("max_input_tokens"):
+        where = f"models.{role}.extra" if role else "extra"
+        configured = "" if extra.get("num_ctx") else f" (none is set: Ollama's default {OLLAMA_DEFAULT_NUM_CTX})"
+        return f"give the model a longer window with {where}.num_ctx{configured}, or shorter input"
+    return "use a model with a longer context, or shorter input (understand.max_segment_chars)"
 
 
 def _paragraph_count(messages: Messages, tag: str) -> int:

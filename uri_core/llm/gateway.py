@@ -466,7 +466,7 @@ class Gateway:
     async def _send(self, stage: str, role: str, rm: RoleModel, messages: list[dict[str, str]],
                     response_model: type[BaseModel], seed: int | None, key: str, cut: str | None = None) -> str:
         model = rm.model or ""
-        messages = fit(model, messages, max_tokens=rm.max_tokens, cut=cut, extra=rm.extra, stage=stage)
+        messages = fit(model, messages, max_tokens=rm.max_tokens, cut=cut, extra=rm.extra, stage=stage, role=role)
         kwargs: dict[str, Any] = dict(model=model, messages=messages, temperature=rm.temperature,
                                       timeout=rm.timeout_s, num_retries=0,
                                       **{k: v for k, v in rm.extra.items() if k != "max_input_tokens"})
@@ -510,7 +510,7 @@ class Gateway:
                         raise AnswerCutError(f"{model} cut its answer, and a longer one does not fit its context "
                                              f"window: {err}", stage=stage, request_key=key) from err
                     if is_context_error(err):
-                        raise ContextLengthError(f"the prompt is too long for {model}: {err}", stage=stage,
+                        raise ContextLengthError(f"the {role} prompt is too long for {model}: {err}", stage=stage,
                                                  request_key=key) from err
                     if "response_format" in kwargs and re.search(r"response_format|json", str(err), re.I):
                         log.warning("[%s] %s rejects JSON mode; asking for plain text", stage, model)

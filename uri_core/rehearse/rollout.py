@@ -9,13 +9,21 @@ and the trajectory ends there because nothing sound follows from it.
 
 The knowledge is instantiated for the state a trajectory starts from and serves `instantiate_reuse`
 steps (the whole horizon by default, as in the paper). An instantiation is a function of the state and
-the knowledge, so trajectories that meet the same state share one (its call's seed is the state's).
+the knowledge, so trajectories that meet the same state share one (its call's seed is the state's). One
+that never gives usable code leaves its steps without knowledge of that kind, and is counted
+(Rehearsal.instantiate_failures) for the stage's report.
+
+A reward outside the range the game states (SimInfo.reward_range) is re-asked like an illegal move and, if
+still outside, kept and flagged reward_valid=False.
 """
 
 from __future__ import annotations
 
 import asyncio
-from dataclasses import dataclass
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -53,6 +61,8 @@ class Rehearsal:
     retriever: Retriever
     settings: Settings
     stage: str = STAGE
+    # kind -> instantiations whose answer never validated (the roles went on without that knowledge)
+    instantiate_failures: Counter[str] = field(default_factory=Counter)
 
     def model(self, role: str) -> str:
         return self.gateway.role_model(role).model or ""
@@ -72,6 +82,7 @@ async def instantiate(r: Rehearsal, state: dict, kind: str, seed: int | None) ->
         answer = (await r.gateway.acomplete(stage=r.stage, role="instantiate", messages=messages,
                                             response_model=InstantiateAnswer, seed=seed)).value
     except InvalidAnswerError:  # no usable code: the roles go on without knowledge of this kind
+        r.instantiate_failures[kind] += 1
         return "", [], ""
     return answer.code, [p.id for p in pieces], answer.thought
 
@@ -85,6 +96,40 @@ def _dynamics_check(d: Domain, state: dict, action: int, canonical: dict):
                               f"{'over' if d.is_terminal(nxt) else 'not over'}")
         canonical.clear()
         canonical.update(nxt)
+    return check
+
+
+def in_reward_range(d: Domain, reward: float) -> bool:
+    """Whether `reward` lies in the range the game states (any reward where it states none)."""
+    if d.sim_info.reward_range is None:
+        return True
+    low, high = d.sim_info.reward_range
+    return low <= reward <= high
+
+
+def reward_check(d: Domain) -> Callable[[RewardAnswer], None] | None:
+    """A check that rejects (AnswerRejected, so the gateway re-asks) a reward outside the game's range;
+    None where the game states no range."""
+    if d.sim_info.reward_range is None:
+        return None
+    low, high = d.sim_info.reward_range
+
+    def check(a: RewardAnswer) -> None:
+        if not low <= a.reward <= high:
+            raise AnswerRejected(f"reward {a.reward:g} is outside the game's reward range [{low:g}, {high:g}]; "
+                                 f"give a reward from {low:g} to {high:g}")
+    return check
+
+
+def all_checks(*checks: Callable[[Any], None] | None) -> Callable[[Any], None] | None:
+    """One check that runs each given check in turn (None where none is given)."""
+    given = [c for c in checks if c is not None]
+    if not given:
+        return None
+
+    def check(answer: Any) -> None:
+        for one in given:
+            one(answer)
     return check
 
 
@@ -157,25 +202,29 @@ async def _rollout(r: Rehearsal, trajectory_id: str, initial: dict, out: list[Tr
             messages=prompts.build("dynamics_reward" if combined else "dynamics", d.sim_info, "dynamics",
                                    knowledge=code["dynamics"], reward_knowledge=code["reward"] if combined else None,
                                    observation=text, state_json=state, action=action),
-            check=rejecting(check_dynamics) if validate else None)
+            check=all_checks(rejecting(check_dynamics) if validate else None,
+                             reward_check(d) if combined else None))
         terminal = bool(dynamics.value.terminal)
+        # the answer's own state decides (a combined answer may have been rejected for its reward alone)
+        state_valid = _agrees(check_dynamics, dynamics.value)
         if validate:
-            state_valid = dynamics.valid
-            next_state = dict(canonical) if dynamics.valid else dynamics.value.next_state
+            next_state = dict(canonical) if state_valid else dynamics.value.next_state
             usable = state_valid
         else:  # the model's next state is kept as it is; the flag only records whether the game agrees
             next_state = dynamics.value.next_state
-            state_valid = _agrees(check_dynamics, dynamics.value)
             usable = _usable(d, next_state)
 
         if combined:
-            reward = dynamics  # its reward has no check of its own: valid whenever it parsed
+            reward = dynamics
+            reward_valid = in_reward_range(d, dynamics.value.reward)
         else:
             reward = await r.gateway.acomplete(
                 stage=r.stage, role="reward", response_model=RewardAnswer,
                 seed=call_seed(trajectory_id, step, "reward"),
                 messages=prompts.build("reward", d.sim_info, "reward", knowledge=code["reward"], observation=text,
-                                       state_json=state, action=action, next_state_json=next_state))
+                                       state_json=state, action=action, next_state_json=next_state),
+                check=reward_check(d))
+            reward_valid = reward.valid
 
         out.append(Transition(
             trajectory_id=trajectory_id, step=step, state=state, state_vec=d.state_vector(state).tolist(),
@@ -184,7 +233,7 @@ async def _rollout(r: Rehearsal, trajectory_id: str, initial: dict, out: list[Tr
             thoughts={"policy": policy.value.thought, "dynamics": dynamics.value.thought,
                       "reward": reward.value.thought},
             knowledge_ids=knowledge_ids, models=models,
-            action_valid=policy.valid, state_valid=state_valid, reward_valid=combined or reward.valid,
+            action_valid=policy.valid, state_valid=state_valid, reward_valid=reward_valid,
             sim_fault=sim_fault(policy, dynamics, *(() if combined else (reward,)))))
         if terminal or not usable:
             break
