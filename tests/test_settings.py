@@ -101,3 +101,12 @@ def test_top_level_extra_goes_to_every_role_under_the_roles_own(clean_env):
     s = Settings(extra={"num_ctx": 8192, "top_p": 0.9}, models={"dynamics": RoleModel(extra={"num_ctx": 16384})})
     assert s.role("dynamics", "football").extra == {"num_ctx": 16384, "top_p": 0.9}
     assert s.role("policy", "football").extra == {"num_ctx": 8192, "top_p": 0.9}
+
+
+def test_the_local_model_keeps_its_own_short_answer_default_unless_set(clean_env):
+    s = Settings(model="local/smollm2")
+    assert s.role("extract", "tictactoe").max_tokens is None          # the provider's own default applies
+    assert s.role("extract", "tictactoe").temperature is not None
+    assert Settings(model="openai/gpt-4o-mini").role("extract", "tictactoe").max_tokens is not None
+    mine = Settings(model="local/smollm2", models={"extract": {"max_tokens": 300}})
+    assert mine.role("extract", "tictactoe").max_tokens == 300

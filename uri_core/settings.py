@@ -20,6 +20,7 @@ from pydantic_settings import (
 
 from uri_core.llm.roles import ROLE_DEFAULTS
 
+LOCAL_PREFIX = "local/"
 ROLES = tuple(ROLE_DEFAULTS)
 
 
@@ -289,11 +290,15 @@ class Settings(BaseSettings):
             raise ValueError(f"unknown role {role!r}; roles are {', '.join(ROLES)}")
         override = self.models.get(role, RoleModel())
         default = ROLE_DEFAULTS[role]
+        model = (override.model or self.model).format(domain=domain)
+        # the built-in local model keeps its provider's own short default: a small model that rambles fills
+        # whatever room the role's default would give it, at seconds per hundred tokens
+        room = None if model.startswith(LOCAL_PREFIX) else default.max_tokens
         return RoleModel(
-            model=(override.model or self.model).format(domain=domain),
+            model=model,
             api_base=override.api_base or self.api_base,
             temperature=_first_set(override.temperature, self.temperature, default.temperature),
-            max_tokens=_first_set(override.max_tokens, default.max_tokens),
+            max_tokens=override.max_tokens if override.max_tokens is not None else room,
             timeout_s=override.timeout_s or self.timeout_s,
             extra={**self.extra, **override.extra},
         )
