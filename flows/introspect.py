@@ -40,9 +40,15 @@ def uncertainty_task(domain: str, settings: Settings, fingerprint: str, n: int) 
     from uri_core.introspect.ensemble import fit_ensemble, residual_scores, uncertainties
 
     rt = runtime(domain, settings)
+    log = get_run_logger()
     a = arrays(trainable(read_dataset(dataset_dir(settings)), rt.domain.n_actions))
+
+    def progress(epoch: int, train_nll: float, improved: int) -> None:
+        log.info("ensemble epoch %d of at most %d: training NLL %.2f, %d of %d members improved on the holdout",
+                 epoch, settings.introspect.ens_epochs, train_nll, improved, settings.introspect.n_ens)
+
     ens = fit_ensemble(a["obs"], a["actions"], a["next_obs"], a["rewards"], rt.domain.n_actions, settings.introspect,
-                       settings.seed)
+                       settings.seed, progress)
     r_t, r_r = uncertainties(ens, a["obs"], a["actions"])
     res_t, res_r = residual_scores(ens, a["obs"], a["actions"], a["next_obs"], a["rewards"])
     return {"std": (r_t, r_r), "residual": (res_t, res_r), "ensemble": ensemble_report(ens, a["obs"], a["actions"])}

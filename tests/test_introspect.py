@@ -120,6 +120,18 @@ def test_the_ensemble_ranks_planted_noisy_rows_on_training_and_fresh_rows(n, mem
     assert (ens.min_logstd < ens.max_logstd).all()
     log = ens.fit_log
     assert log.holdout_rows == 1000 and len(log.elites) == round(members * 5 / 7)
+    assert log.epochs == len(log.train_nll) and max(log.best_epoch) <= log.epochs
+
+
+def test_the_fit_reports_every_epoch_and_stops_when_no_member_improves():
+    rng = np.random.default_rng(0)
+    obs, act, nxt, rew, _, n_actions = _heteroscedastic(rng, 1500)
+    seen = []
+    cfg = IntrospectSettings(n_ens=3, ens_hidden=16, ens_epochs=200, ens_patience=3, batch_size=256)
+    ens = fit_ensemble(obs, act, nxt, rew, n_actions, cfg, seed=0, progress=lambda *row: seen.append(row))
+    assert [e for e, _, _ in seen] == list(range(1, ens.fit_log.epochs + 1))
+    assert ens.fit_log.stopped_early and ens.fit_log.epochs < 200
+    assert all(improved == 0 for _, _, improved in seen[-3:])     # the patience ran out on three quiet epochs
 
 
 def test_bounds_stay_ordered_where_the_reward_never_varies_much():

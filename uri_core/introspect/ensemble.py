@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import copy
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -181,8 +182,10 @@ def n_elites(cfg: IntrospectSettings) -> int:
 
 
 def fit_ensemble(obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray, rewards: np.ndarray, n_actions: int,
-                 cfg: IntrospectSettings, seed: int) -> GaussianEnsemble:
-    """Fit cfg.n_ens members (module docstring); `ens.fit_log` says what happened."""
+                 cfg: IntrospectSettings, seed: int,
+                 progress: Callable[[int, float, int], None] | None = None) -> GaussianEnsemble:
+    """Fit cfg.n_ens members (module docstring); `ens.fit_log` says what happened. `progress(epoch, train NLL,
+    members improved on the holdout)` is called after every epoch."""
     obs, acts, next_obs, rewards = _check(obs, actions, n_actions, next_obs=next_obs, rewards=rewards)
     target = _targets(obs, next_obs, rewards)
     n, obs_dim = obs.shape
@@ -236,6 +239,8 @@ def fit_ensemble(obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray, rew
                 holdout = gaussian_nll(ens, x[hold], y[hold]).mean(1).numpy()
             improved = [i for i in range(cfg.n_ens) if best[i] - holdout[i] > MIN_IMPROVEMENT * abs(best[i])
                         or math.isinf(best[i])]
+            if progress is not None:
+                progress(epoch, train_nll[-1], len(improved))
             state = ens.state_dict()
             for i in improved:
                 best[i], best_epoch[i] = float(holdout[i]), epoch
