@@ -55,23 +55,23 @@ def context_window(model: str, extra: dict[str, Any] | None = None) -> int | Non
         return local.context_window(model, extra.get("n_ctx"))
     if model.startswith("sim/"):
         return None
-    try:
-        info = litellm.get_model_info(model)
-    except Exception:  # litellm raises for models it has not mapped; their window is unknown
-        return None
-    value = info.get("max_input_tokens")
-    return int(value) if value else None
+    return _model_info(model, "max_input_tokens")
 
 
 def output_limit(model: str) -> int | None:
     """The most answer tokens `model` gives, where litellm knows it (its max_output_tokens)."""
     if _is_local(model) or model.startswith("sim/"):
         return None
+    return _model_info(model, "max_output_tokens")
+
+
+def _model_info(model: str, key: str) -> int | None:
+    """One token count of litellm's model map, None where it has no such figure for `model`."""
     try:
         info = litellm.get_model_info(model)
-    except Exception:  # litellm raises for models it has not mapped; their limit is unknown
+    except Exception:  # litellm raises for models it has not mapped; their figures are unknown
         return None
-    value = info.get("max_output_tokens")
+    value = info.get(key)
     return int(value) if value else None
 
 

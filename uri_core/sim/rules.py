@@ -24,7 +24,7 @@ import functools
 import json
 import random
 import re
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -162,10 +162,9 @@ def choose_open(rules: Sequence[Callable[..., Any]], args: Sequence[Any], effect
     return None
 
 
-def all_values(rules: Sequence[Callable[..., Any]], args: Sequence[Any],
-               accept: Callable[[Any], bool]) -> list[tuple[int, Any]]:
-    """(rank, value) of every value, in rule order, that `accept` takes (first_value is the first of them)."""
-    out = []
+def _accepted(rules: Sequence[Callable[..., Any]], args: Sequence[Any],
+              accept: Callable[[Any], bool]) -> Iterator[tuple[Callable[..., Any], Any]]:
+    """(rule, value) for each rule, in order and lazily, whose value `accept` takes."""
     for rule in rules:
         try:
             value = rule(*copy.deepcopy(list(args)))
@@ -173,26 +172,24 @@ def all_values(rules: Sequence[Callable[..., Any]], args: Sequence[Any],
             continue
         try:
             if value is not None and accept(value):
-                node = getattr(rule, "node", None)
-                out.append((rank_of(node) if isinstance(node, ast.FunctionDef) else UNRANKED, value))
+                yield rule, value
         except (TypeError, AttributeError):
             continue
+
+
+def all_values(rules: Sequence[Callable[..., Any]], args: Sequence[Any],
+               accept: Callable[[Any], bool]) -> list[tuple[int, Any]]:
+    """(rank, value) of every value, in rule order, that `accept` takes (first_value is the first of them)."""
+    out = []
+    for rule, value in _accepted(rules, args, accept):
+        node = getattr(rule, "node", None)
+        out.append((rank_of(node) if isinstance(node, ast.FunctionDef) else UNRANKED, value))
     return out
 
 
 def first_value(rules: Sequence[Callable[..., Any]], args: Sequence[Any], accept: Callable[[Any], bool]) -> Any:
     """The first value, in rule order, that `accept` takes."""
-    for rule in rules:
-        try:
-            value = rule(*copy.deepcopy(list(args)))
-        except InterpretError:
-            continue
-        try:
-            if value is not None and accept(value):
-                return value
-        except (TypeError, AttributeError):
-            continue
-    return None
+    return next((value for _, value in _accepted(rules, args, accept)), None)
 
 
 def error_chance(rate: float, decided: bool, sim: SimSettings) -> float:
@@ -210,11 +207,6 @@ def agreed(ranked: Sequence[tuple[int, Any]]) -> bool:
     top = min(rank for rank, _ in ranked)
     values = [v for rank, v in ranked if rank == top]
     return all(v == values[0] for v in values)
-
-
-def faults(*names: str | None) -> str:
-    """The sim_fault field of an answer: the injected faults' names, joined by commas ('' for none)."""
-    return ",".join(n for n in names if n)
 
 
 # ---------------------------------------------------------------------- instantiate and aggregate answers
