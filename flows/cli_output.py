@@ -7,9 +7,11 @@ only with `uri --debug` or URI_DEBUG=1; a stage command writes it to its log fil
 
 from __future__ import annotations
 
+import io
 import json
 import sys
 import traceback
+from collections.abc import Iterable
 from types import SimpleNamespace
 from typing import Any, NoReturn
 
@@ -18,6 +20,8 @@ from rich.console import Console
 from rich.table import Table
 
 console = Console(stderr=True)
+
+_UNBOUNDED = 100_000  # the width tables are measured at, off a terminal
 
 BAD_INPUT = 2
 FAILED = 1
@@ -31,17 +35,27 @@ def emit(obj: Any, as_json: bool, title: str = "") -> None:
     if as_json:
         sys.stdout.write(json.dumps(obj, indent=2, default=str) + "\n")
         return
-    out = Console()
     if isinstance(obj, list) and obj and isinstance(obj[0], dict):
-        out.print(table(obj, title))
+        parts: list[Any] = [table(obj, title)]
     elif isinstance(obj, dict):
-        for key, value in obj.items():
-            if isinstance(value, list) and value and isinstance(value[0], dict):
-                out.print(table(value, key))
-            else:
-                out.print(f"[bold]{key}[/bold]: {value}")
+        parts = [table(value, key) if isinstance(value, list) and value and isinstance(value[0], dict)
+                 else f"[bold]{key}[/bold]: {value}" for key, value in obj.items()]
     else:
-        out.print(obj)
+        parts = [obj]
+    out = stdout_console(t for t in parts if isinstance(t, Table))
+    for part in parts:
+        out.print(part)
+
+
+def stdout_console(tables: Iterable[Table] = ()) -> Console:
+    """A console on stdout. Off a terminal (a log, a pipe) it is as wide as the widest table, so that a table
+    is printed whole instead of being cut at rich's default 80 columns."""
+    out = Console()
+    if out.is_terminal:
+        return out
+    probe = Console(width=_UNBOUNDED, file=io.StringIO())
+    widest = max((probe.measure(t).maximum for t in tables), default=0)
+    return Console(width=max(out.width, widest))
 
 
 def table(rows: list[dict[str, Any]], title: str = "") -> Table:
