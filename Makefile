@@ -9,7 +9,7 @@ export PREFECT_SERVER_ANALYTICS_ENABLED := false
 export LITELLM_LOCAL_MODEL_COST_MAP := True
 export HF_HUB_OFFLINE := 1
 
-.PHONY: setup setup-local setup-football demo test test-fast lint bench bench-football ui clean
+.PHONY: setup setup-local setup-football demo test test-fast lint docs docs-check bench bench-football ui clean
 
 setup: $(STAMP)
 
@@ -55,14 +55,24 @@ $(FOOTBALL_STAMP): $(STAMP) envs/football/setup_grf.sh
 demo: setup
 	$(BIN)/uri run tictactoe --preset demo
 
-test: setup setup-local setup-football
+test: setup setup-local setup-football docs-check
 	$(BIN)/python -m pytest -q
 
 test-fast: setup
 	$(BIN)/python -m pytest -q -m "not slow"
 
 lint: setup
-	$(BIN)/ruff check uri_core envs flows tests benchmarks
+	$(BIN)/ruff check uri_core envs flows tests benchmarks docs
+
+# The MkDocs site: the results pages regenerated from benchmarks/results/, then a strict build into site/.
+# docs-check (part of make test) regenerates nothing: it fails while a results page is out of date.
+docs: setup
+	PYTHONPATH=. $(BIN)/python docs/gen_results.py
+	$(BIN)/mkdocs build --strict --quiet
+
+docs-check: setup
+	PYTHONPATH=. $(BIN)/python docs/gen_results.py --check
+	$(BIN)/mkdocs build --strict --quiet
 
 # Every benchmark but the football table, which plays 360 full matches (about three hours on two cores).
 bench: setup setup-football
@@ -76,4 +86,4 @@ ui: setup
 	$(BIN)/prefect server start --host 127.0.0.1 --port 4200
 
 clean:
-	rm -rf runs .pytest_cache
+	rm -rf runs site .pytest_cache

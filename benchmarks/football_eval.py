@@ -7,11 +7,9 @@ policy does), llm-agent (through the settings' model; sim/football offline) or a
 `+override` after a name turns on appendix B.3's low-level control (the rule-based AI acts at set pieces and in
 duels for a ball not in our possession within one zone). `LABEL=SPEC` names a row ("uri=runs/.../policy_002000.pt+override").
 
-Seeds: match g of a row plays seed `seed * 10007 + g`. The rule-based AI's thresholds were chosen (commit
-172d4a4) in matches at the paper's levels played by this script, which then had seed 0 built in (seeds 0 on);
-the README's earlier table used --seed 1 (10,007 on). The README's table from this issue on uses --seed 7
-(seeds 70,049 to 70,068 for 20 matches), which no earlier run used, so no evaluated match is one the thresholds
-were tuned on. They were not retuned.
+Seeds: match g of a row plays seed `seed * 10007 + g`. The results' table uses --seed 7 (seeds 70,049 to
+70,068 for 20 matches), a range the rule-based AI's thresholds were never tuned on (docs/football.md says
+which seeds they were chosen on).
 
 `--out FILE` appends one JSON line per cell as it finishes (a long run keeps what it has), with the commit
 that played it and each match's seed and score; `--table FILE ...` prints the markdown table of such files;
@@ -22,7 +20,7 @@ run's mean, and the 95% interval over the runs' means (Student's t), which count
 runs that the interval over matches leaves out; with `--kickoff`, by who kicked off, and with `--goals`, the
 goals scored and conceded per match (both from the rows that kept their matches); with `--gap A B`, A's
 pooled goal difference less B's with its 95% interval, and how far apart A's and B's own intervals are.
-benchmarks/results/ keeps the rows behind the README's tables.
+benchmarks/results/ keeps the rows behind the results' tables (docs/gen_results.py renders them).
 `--reading` prints the simulated reader's report on the shipped book and on the paraphrase and contrarian
 books of envs/football/ablation/.
 

@@ -6,6 +6,7 @@ simulated provider injected (AUC). Asserts nothing.
 
     python benchmarks/introspect_ablation.py WORKSPACE [--domain tictactoe] [--preset demo] [--seeds 1 2 3 4 5]
                                              [--out FILE.jsonl]
+    python benchmarks/introspect_ablation.py --table FILE.jsonl     # the table of earlier --out rows
 
 WORKSPACE holds rehearsed data. Without it (as `make bench` runs it) the protocol's data are made first in
 runs/introspect-ablation: the demo with the game's check off and the simulated errors at 0.3
@@ -77,7 +78,12 @@ def main() -> None:
     ap.add_argument("--preset", default="demo")
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
     ap.add_argument("--out", type=Path)
+    ap.add_argument("--table", type=Path, help="print the table of an earlier run's --out rows, run nothing")
     args = ap.parse_args()
+    if args.table:
+        rows = [json.loads(line) for line in args.table.read_text().splitlines() if line.strip()]
+        print(variant_table(rows, [k for k in rows[0] if f"{k}_loss" in rows[0]]))
+        return
 
     if args.workspace is None:
         args.workspace = protocol_data(args.domain, args.preset)
@@ -115,8 +121,13 @@ def main() -> None:
             print(json.dumps(row), flush=True)
     if args.out:
         args.out.write_text("".join(json.dumps(r) + "\n" for r in rows))
-    print("\n| variant | seeds | " + " | ".join(f"{o} (net)" for o in opponents) + " | minimax loss |")
-    print("|---|---|" + "---|" * (len(opponents) + 1))
+    print("\n" + variant_table(rows, list(opponents)))
+
+
+def variant_table(rows: list[dict], opponents: list[str]) -> str:
+    """Per variant: the mean net win rate against each opponent with its 95% interval over the training seeds."""
+    out = ["| variant | seeds | " + " | ".join(f"{o} (net)" for o in opponents) + " | minimax loss |",
+           "|---|---|" + "---|" * (len(opponents) + 1)]
     for variant in VARIANTS:
         mine = [r for r in rows if r["variant"] == variant]
         cells = []
@@ -125,7 +136,8 @@ def main() -> None:
             lo, hi = interval(values)
             cells.append(f"{statistics.fmean(values):+.3f} [{lo:+.3f}, {hi:+.3f}]")
         loss = statistics.fmean(r["minimax_loss"] for r in mine) if "minimax" in opponents else float("nan")
-        print(f"| {variant} | {len(mine)} | " + " | ".join(cells) + f" | {loss:.3f} |")
+        out.append(f"| {variant} | {len(mine)} | " + " | ".join(cells) + f" | {loss:.3f} |")
+    return "\n".join(out)
 
 
 if __name__ == "__main__":

@@ -1,7 +1,7 @@
 """Which part of appendix B.3's override helps or hurts a player: matches on the same seeds played with
 the override off, as the env has it (`rules.overrides`: a loose ball a left player had last stays ours), and
-with every loose ball counted against us (the override of the project before stop 23: the rule-based AI also
-took our own loose balls, between a carrier's touches and while our pass travelled).
+with every loose ball counted against us (`loose-theirs`, the project's earlier reading of B.3: the rule-based
+AI also took our own loose balls, between a carrier's touches and while our pass travelled).
 
 It prints one JSON line per variant: goal difference per match with its 95% interval, goals for and
 against, wins, losses, the fraction of steps the rule-based AI took, in all and by reason (set piece,
@@ -9,7 +9,7 @@ their ball, a loose ball we touched last, one they touched last or nobody has to
 steps the ball was ours, the share the policy played without it (the ball not ours and the rule-based
 AI not acting: where the policy's own defending counts), and our spells of possession by who won the
 ball (the policy, or the rule-based AI acting for it): how many per match, how long, and what share ended
-in a goal for us. Seeds: match g plays `first + g`; the README's split uses --first 91001, a range the
+in a goal for us. Seeds: match g plays `first + g`; docs/football.md's split uses --first 91001, a range the
 evaluation table (`football_eval.py --seed 7`: 70,049 on) never plays.
 
 Usage: python benchmarks/override_split.py [POLICY] --level paper-easy --games 10 --first 91001 (`make bench`

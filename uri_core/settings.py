@@ -172,7 +172,7 @@ _FOOTBALL_EVAL = {"override": True}  # appendix B.3's low-level control, on as i
 PRESETS |= {
     # The paper's scale: 7,500 trajectories x horizon 10 = 75,000 transitions, its ensemble (20 x 50 epochs) and
     # CIQL (alpha 60, 20,000 steps), on both cores (torch_threads 2 halves the ensemble's 40 minutes). n_ret 40 for
-    # the demo's reason. The evaluation is cut to fit the hour (README, "Football"): 4 checkpoints x 6 matches at
+    # the demo's reason. The evaluation is cut to fit the hour (docs/football.md): 4 checkpoints x 6 matches at
     # the paper's three levels, no LLM behaviour matches; benchmarks/football_eval.py plays the 20-match table.
     "football-paper": {"rehearse": {"trajectories": 7500, "n_ret": 40},
                        "introspect": {"torch_threads": 2, "checkpoint_interval": 5000},
