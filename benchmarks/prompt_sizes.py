@@ -72,22 +72,22 @@ def rendered(domain: Domain, settings: Settings) -> dict[str, list[list[dict[str
         retrieved = pieces[kind][:settings.rehearse.n_ret]
         code[kind] = gw.ask("instantiate", prompts.build(
             "instantiate", info, kind, knowledge=[{"id": p.id, "title": p.title, "code": p.code} for p in retrieved],
-            observation=text, state_json=state), InstantiateAnswer).code
+            observation=text), InstantiateAnswer).code
     legal = domain.legal_actions(state)
     action = gw.ask("policy", prompts.build("policy", info, "policy", knowledge=code["policy"], observation=text,
-                                            state_json=state, legal_actions=legal), PolicyAnswer).action
+                                            legal_actions=legal), PolicyAnswer).action
     dynamics = prompts.build("dynamics", info, "dynamics", knowledge=code["dynamics"], observation=text,
-                             state_json=state, action=action)
+                             action=domain.action_text(action))
     gw.sent.setdefault("dynamics", []).append(dynamics)
-    nxt = json.loads(gw.engine.content(domain.name, dynamics, 0))["next_state"]
+    answer = json.loads(gw.engine.content(domain.name, dynamics, 0))["next_state"]
+    nxt = domain.complete_next_state(state, action, answer)
     gw.sent.setdefault("reward", []).append(prompts.build(
-        "reward", info, "reward", knowledge=code["reward"], observation=text, state_json=state, action=action,
-        next_state_json=nxt))
+        "reward", info, "reward", knowledge=code["reward"], observation=text, action=domain.action_text(action),
+        next_observation=domain.state_text(nxt)))
     gw.sent.setdefault("dynamics_reward", []).append(prompts.build(
         "dynamics_reward", info, "dynamics", knowledge=code["dynamics"], reward_knowledge=code["reward"],
-        observation=text, state_json=state, action=action))
-    gw.sent.setdefault("agent", []).append(prompts.build("agent", info, observation=text, state_json=state,
-                                                         legal_actions=legal))
+        observation=text, action=domain.action_text(action)))
+    gw.sent.setdefault("agent", []).append(prompts.build("agent", info, observation=text, legal_actions=legal))
     return gw.sent
 
 

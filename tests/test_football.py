@@ -134,16 +134,15 @@ def test_policy_applies_only_the_rules_it_is_given():
     assert st["ball_ownership_player"] == 9 and S.in_penalty_area(st["player_9"]["zone"], "Right")
     snippets = _ask("extract", "policy", text="Shoot when you are in the opponent's penalty area with the ball.")
     code = _ask("instantiate", "policy", knowledge=json.dumps([{"id": "a", **snippets["snippets"][0]}]),
-                observation="", state_json=json.dumps(st))["code"]
-    shots = [_ask("policy", "policy", seed=s, knowledge=code, observation="", state_json=json.dumps(st),
+                observation=DOMAIN.state_text(st))["code"]
+    shots = [_ask("policy", "policy", seed=s, knowledge=code, observation=DOMAIN.state_text(st),
                   legal_actions="[]")["action"] for s in range(10)]
     assert shots == [12] * 10
-    empty = [_ask("policy", "policy", seed=s, knowledge="def policy(obs):\n    pass", observation="",
-                  state_json=json.dumps(st), legal_actions="[]")["action"] for s in range(200)]
+    empty = [_ask("policy", "policy", seed=s, knowledge="def policy(obs):\n    pass", observation=DOMAIN.state_text(st), legal_actions="[]")["action"] for s in range(200)]
     counts = np.bincount(empty, minlength=19)
     assert counts.min() > 0 and counts[12] < 30                  # uniform over the 19 actions
     slips = [_ask("policy", "policy", sim=SimSettings(illegal_action_rate=1.0), seed=s, knowledge=code,
-                  observation="", state_json=json.dumps(st), legal_actions="[]")["action"] for s in range(5)]
+                  observation=DOMAIN.state_text(st), legal_actions="[]")["action"] for s in range(5)]
     assert all(a not in range(19) for a in slips)
 
 
@@ -151,24 +150,23 @@ def test_dynamics_and_reward():
     st = S.from_raw(raw_obs(ball=np.array([-0.45, -0.2, 0.1]), ball_owned_team=0, ball_owned_player=1))
     st["active_player"], st["active_player_role"] = 1, st["player_1"]["role"]
     st = S.canonical(st)
-    ans = _ask("dynamics", "dynamics", knowledge="", observation="", state_json=json.dumps(st), action="5")
-    nxt = DOMAIN.check_next_state(st, 5, ans["next_state"])
+    ans = _ask("dynamics", "dynamics", knowledge="", observation=DOMAIN.state_text(st), action="5")
+    nxt = DOMAIN.check_next_state(st, 5, DOMAIN.complete_next_state(st, 5, ans["next_state"]))
     assert nxt["player_1"]["zone"] == [st["player_1"]["zone"][0] + 1, st["player_1"]["zone"][1]]
     assert nxt["ball_zone"] == nxt["player_1"]["zone"] and "Right" in nxt["sticky_actions"]
     gained = _ask("extract", "reward", text="Each zone gained towards the opponent's goal with the ball still in the "
                   "team's possession is encouraging behaviour.")["snippets"]
-    reward = _ask("reward", "reward", knowledge=json.dumps(gained), observation="", state_json=json.dumps(st),
-                  action="5", next_state_json=json.dumps(nxt))["reward"]
+    reward = _ask("reward", "reward", knowledge=json.dumps(gained), observation=DOMAIN.state_text(st),
+                  action="5", next_observation=DOMAIN.state_text(nxt))["reward"]
     assert reward == 1.0                                          # advanced with the ball, as the knowledge rewards
-    assert _ask("reward", "reward", knowledge="", observation="", state_json=json.dumps(st), action="5",
-                next_state_json=json.dumps(nxt))["reward"] == 0.0  # no reward knowledge: no reward
+    assert _ask("reward", "reward", knowledge="", observation=DOMAIN.state_text(st), action="5",
+                next_observation=DOMAIN.state_text(nxt))["reward"] == 0.0  # no reward knowledge: no reward
     noisy = SimSettings(dynamics_error_rate=1.0, covered_error_scale=1.0)
     errors = 0
     for s in range(20):
-        a = _ask("dynamics", "dynamics", sim=noisy, seed=s, knowledge="", observation="",
-                 state_json=json.dumps(st), action="5")
+        a = _ask("dynamics", "dynamics", sim=noisy, seed=s, knowledge="", observation=DOMAIN.state_text(st), action="5")
         try:
-            DOMAIN.check_next_state(st, 5, a["next_state"])
+            DOMAIN.check_next_state(st, 5, DOMAIN.complete_next_state(st, 5, a["next_state"]))
         except InvalidState:
             errors += 1
     assert errors >= 10
@@ -178,8 +176,8 @@ def test_dynamics_and_reward():
     broken["ball_zone"] = [nxt["ball_zone"][0], nxt["ball_zone"][1] % 12 + 1]
     with pytest.raises(InvalidState, match="owns the ball"):
         DOMAIN.check_next_state(st, 5, broken)
-    judged = _ask("reward", "reward", knowledge="", observation="", state_json=json.dumps(st), action="5",
-                  next_state_json=json.dumps(broken))
+    judged = _ask("reward", "reward", knowledge="", observation=DOMAIN.state_text(st), action="5",
+                  next_observation=json.dumps(broken))
     assert judged["reward"] == 0.0 and "cannot happen" in judged["thought"]
 
 
@@ -307,7 +305,7 @@ def test_bad_prompts_are_rejected():
     with pytest.raises(ValueError, match="no answer for role"):
         FootballResponder().respond(SimRequest(role="nonsense", sections={}), random.Random(0), QUIET)
     with pytest.raises(InvalidState):
-        _ask("dynamics", "dynamics", knowledge="", observation="", state_json=json.dumps({"step": 1}), action="5")
+        _ask("dynamics", "dynamics", knowledge="", observation="step 1", action="5")
 
 
 def test_initial_states_are_stored_and_valid():

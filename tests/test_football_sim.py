@@ -81,15 +81,16 @@ def ask(role, kind=None, seed=0, sim=STRICT, **sections):
 
 
 def act(state, knowledge, seed=0) -> int:
-    return ask("policy", "policy", seed=seed, knowledge=knowledge, observation=D.state_text(state), state_json=state,
+    return ask("policy", "policy", seed=seed, knowledge=knowledge, observation=D.state_text(state),
                legal_actions=list(range(19)))["action"]
 
 
 # ---------------------------------------------------------------- the import rule
 
 SIM_MODULES = ["envs/football/sim.py", "envs/football/reading.py", "envs/football/primitives.py"]
-ALLOWED = {"envs.football.primitives", "envs.football.reading", "envs.football.state", "uri_core.sim",
-           "uri_core.llm.sim", "uri_core.settings", "uri_core.domain"}
+# post_process: the mechanics sim_info states, which complete a dynamics answer's key fields
+ALLOWED = {"envs.football.primitives", "envs.football.reading", "envs.football.state", "envs.football.post_process",
+           "uri_core.sim", "uri_core.llm.sim", "uri_core.settings", "uri_core.domain"}
 
 
 @pytest.mark.parametrize("path", SIM_MODULES)
@@ -187,8 +188,8 @@ def test_a_book_that_teaches_bad_play_gives_bad_play_and_calls_it_good():
     back = {act(forward, bad["policy"], seed) for seed in range(3)}
     assert back == {P.move_towards(forward, P.OWN_GOAL)} and back != {act(forward, good["policy"])}
     after = S.canonical({**forward, "score": [1, 0]})
-    told = {name: ask("reward", "reward", knowledge=k["reward"], observation="", state_json=forward,
-                      action=str(P.ACTIONS["action_shot"]), next_state_json=after)["reward"]
+    told = {name: ask("reward", "reward", knowledge=k["reward"], observation=D.state_text(forward),
+                      action=str(P.ACTIONS["action_shot"]), next_observation=D.state_text(after))["reward"]
             for name, k in (("good", good), ("bad", bad))}
     assert told["good"] > 0 > told["bad"]                               # a goal for us: best, then worst
 
@@ -342,8 +343,8 @@ def test_the_reward_comes_from_the_reward_knowledge_alone():
     nxt, _ = imagine(state, 12, rule, random.Random(0))
 
     def reward(knowledge):
-        return ask("reward", "reward", knowledge=knowledge, observation="", state_json=state, action="12",
-                   next_state_json=nxt)["reward"]
+        return ask("reward", "reward", knowledge=knowledge, observation=D.state_text(state), action="12",
+                   next_observation=D.state_text(nxt))["reward"]
 
     assert reward("") == 0.0                                      # a goal, but no reward knowledge
     assert reward(compose("reward", codes(BOOK, "reward"), params=PARAMS["reward"])) == 2.0
@@ -355,14 +356,14 @@ def test_dynamics_answers_are_valid_next_states_and_errors_are_injected():
     book = compose("dynamics", codes(BOOK, "dynamics"), params=PARAMS["dynamics"])
     for i, state in enumerate(states):
         action = i % 19
-        answer = ask("dynamics", "dynamics", seed=i, knowledge=book, observation="", state_json=state, action=str(action))
-        D.check_next_state(state, action, answer["next_state"])
+        answer = ask("dynamics", "dynamics", seed=i, knowledge=book, observation=D.state_text(state), action=str(action))
+        D.check_next_state(state, action, D.complete_next_state(state, action, answer["next_state"]))
     wrong = 0
     for i, state in enumerate(states[:20]):
         answer = ask("dynamics", "dynamics", seed=i, sim=SimSettings(dynamics_error_rate=1.0, covered_error_scale=1.0), knowledge=book,
-                     observation="", state_json=state, action="5")
+                     observation=D.state_text(state), action="5")
         try:
-            D.check_next_state(state, 5, answer["next_state"])
+            D.check_next_state(state, 5, D.complete_next_state(state, 5, answer["next_state"]))
         except Exception:
             wrong += 1
     assert wrong >= 10
@@ -383,8 +384,8 @@ def test_the_no_book_data_differ_from_the_books():
             rng = random.Random(i)
             action, _ = policy_action([code["policy"]], state, rng)
             nxt, _ = imagine(state, action, [code["dynamics"]], rng)
-            r = ask("reward", "reward", seed=i, knowledge=code["reward"], observation="", state_json=state,
-                    action=str(action), next_state_json=nxt)["reward"]
+            r = ask("reward", "reward", seed=i, knowledge=code["reward"], observation=D.state_text(state),
+                    action=str(action), next_observation=D.state_text(nxt))["reward"]
             out.append((action, r))
         return out
 
@@ -399,11 +400,11 @@ def test_the_no_book_data_differ_from_the_books():
 
 def test_llm_agent_has_no_book_and_llm_rag_reads_the_passages_it_is_given():
     state = carrier([19, 6])
-    agent = Counter(ask("agent", seed=s, observation=D.state_text(state), state_json=state,
+    agent = Counter(ask("agent", seed=s, observation=D.state_text(state),
                         legal_actions=list(range(19)))["action"] for s in range(190))
     assert len(agent) >= 15                                        # no knowledge: any action
     passages = [{"text": "When you have the ball in the opponent's penalty area, shoot."}]
-    rag = {ask("agent", seed=s, knowledge=passages, observation=D.state_text(state), state_json=state,
+    rag = {ask("agent", seed=s, knowledge=passages, observation=D.state_text(state),
                legal_actions=list(range(19)))["action"] for s in range(10)}
     assert rag == {P.ACTIONS["action_shot"]}
 

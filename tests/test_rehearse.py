@@ -16,6 +16,7 @@ import pytest
 
 from envs.tictactoe import game
 from envs.tictactoe.env import TicTacToeEnv
+from envs.tictactoe.observation import state_from_text
 from envs.tictactoe.sim import GRAMMAR, TicTacToeResponder
 from flows.rehearse import instantiate_failures, rollout_task
 from uri_core.domain import Opponent, load_domain
@@ -145,7 +146,7 @@ def test_states_retrieved_together_share_one_embedding_call_and_one_vector_query
 
 class AlwaysIllegal(TicTacToeResponder):
     def _policy(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
-        board, _ = game.parse_state(request.json("state_json"))
+        board, _ = game.parse_state(state_from_text(request.sections["observation"]))
         taken = [i for i, v in enumerate(board) if v] or [9]
         return {"thought": "I insist.", "action": taken[0]}
 
@@ -372,7 +373,7 @@ def test_a_reward_back_in_range_after_a_reask_is_valid(workspace: Path, monkeypa
 
 def test_the_combined_answers_reward_is_checked_too(workspace: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     seven = RewardOf(7)
-    monkeypatch.setattr(SimEngine, "responder", lambda self, domain: WithCombinedRole(seven))
+    monkeypatch.setattr(SimEngine, "responder", lambda self, domain: WithCombinedRole(seven, D))
     r = make(workspace, max_reasks=1, rehearse=RehearseSettings(dynamics_reward=True))
     out = r.gateway.run(rollout(r, "t-combined", D.initial_states(1, 0)[0]))
     assert len(out) > 1 and all(t.state_valid and not t.reward_valid and t.reward == 7 for t in out)

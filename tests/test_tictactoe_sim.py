@@ -61,7 +61,7 @@ def codes(text: str, kind: str) -> list[str]:
 
 
 def sections(state, knowledge):
-    return {"knowledge": knowledge, "observation": D.state_text(state), "state_json": state,
+    return {"knowledge": knowledge, "observation": D.state_text(state),
             "legal_actions": D.legal_actions(state)}
 
 
@@ -70,8 +70,7 @@ def move(state, knowledge, seed=0) -> int:
 
 
 def instantiated(kind, pieces, state=EMPTY) -> str:
-    return ask("instantiate", InstantiateAnswer, kind, knowledge=pieces, observation=D.state_text(state),
-               state_json=state).code
+    return ask("instantiate", InstantiateAnswer, kind, knowledge=pieces, observation=D.state_text(state)).code
 
 
 WIN_AND_THREAT = {"board": [1, 1, 0, 2, 2, 0, 0, 0, 0], "player_turn": 1}   # X wins at 2, O threatens 5
@@ -81,8 +80,9 @@ WIN_AND_THREAT = {"board": [1, 1, 0, 2, 2, 0, 0, 0, 0], "player_turn": 1}   # X 
 
 SIM_MODULES = ["envs/tictactoe/sim.py", "envs/tictactoe/reading.py", "envs/tictactoe/primitives.py",
                *sorted(str(p.relative_to(ROOT)) for p in (ROOT / "uri_core" / "sim").glob("*.py"))]
-ALLOWED = {"envs.tictactoe.primitives", "envs.tictactoe.reading", "uri_core.sim", "uri_core.llm.sim",
-           "uri_core.settings"}
+# the observation module reads the prompt's state text back, no more
+ALLOWED = {"envs.tictactoe.primitives", "envs.tictactoe.reading", "envs.tictactoe.observation", "uri_core.sim",
+           "uri_core.llm.sim", "uri_core.settings"}
 
 
 @pytest.mark.parametrize("path", SIM_MODULES)
@@ -271,7 +271,7 @@ def test_policy_random_rate_and_illegal_answers():
 
 def dynamics(state, action, knowledge, seed=0, sim=STRICT):
     return ask("dynamics", DynamicsAnswer, "dynamics", seed=seed, sim=sim, knowledge=knowledge, action=action,
-               observation=D.state_text(state), state_json=state)
+               observation=D.state_text(state))
 
 
 def test_the_opponent_replies_only_as_the_dynamics_knowledge_says():
@@ -303,8 +303,7 @@ def test_the_end_of_the_game_comes_from_the_book():
 def reward(state, action, knowledge, next_board=None, sim=STRICT) -> float:
     nxt = {"board": next_board or game.place(tuple(state["board"]), action, state["player_turn"]),
            "player_turn": state["player_turn"]}
-    return ask("reward", RewardAnswer, "reward", sim=sim, knowledge=knowledge, observation=D.state_text(state),
-               state_json=state, action=action, next_state_json={"board": list(nxt["board"]), "player_turn": 1}).reward
+    return ask("reward", RewardAnswer, "reward", sim=sim, knowledge=knowledge, observation=D.state_text(state), action=action, next_observation=D.state_text({"board": list(nxt["board"]), "player_turn": 1})).reward
 
 
 def test_the_reward_comes_from_the_reward_knowledge_not_from_a_solver():
@@ -324,13 +323,11 @@ def test_the_reward_comes_from_the_reward_knowledge_not_from_a_solver():
 
 
 def test_llm_agent_has_no_book_and_llm_rag_reads_the_passages_it_is_given():
-    agent = Counter(ask("agent", AgentAnswer, seed=s, observation=D.state_text(WIN_AND_THREAT),
-                        state_json=WIN_AND_THREAT, legal_actions=D.legal_actions(WIN_AND_THREAT)).action
+    agent = Counter(ask("agent", AgentAnswer, seed=s, observation=D.state_text(WIN_AND_THREAT), legal_actions=D.legal_actions(WIN_AND_THREAT)).action
                     for s in range(100))
     assert len(agent) == 5                                         # no knowledge: any legal cell
     passages = [{"text": "If you have two in a row, complete the line and win."}]
-    rag = {ask("agent", AgentAnswer, seed=s, knowledge=passages, observation=D.state_text(WIN_AND_THREAT),
-               state_json=WIN_AND_THREAT, legal_actions=D.legal_actions(WIN_AND_THREAT)).action for s in range(20)}
+    rag = {ask("agent", AgentAnswer, seed=s, knowledge=passages, observation=D.state_text(WIN_AND_THREAT), legal_actions=D.legal_actions(WIN_AND_THREAT)).action for s in range(20)}
     assert rag == {2}
 
 
@@ -359,11 +356,11 @@ def test_errors_fall_where_the_knowledge_leaves_the_answer_open_and_are_named():
                              "blocks yours.", "dynamics"))
     anywhere = json.dumps(read("A beginner answers anywhere.", "dynamics"))
     quiet = {"board": [1, 0, 0, 0, 2, 0, 0, 0, 0], "player_turn": 1}
-    decided = [_raw("dynamics", "dynamics", s, sim, knowledge=blocks, observation="", state_json=threat,
+    decided = [_raw("dynamics", "dynamics", s, sim, knowledge=blocks, observation=D.state_text(threat),
                     action=8) for s in range(20)]
     assert all("sim_fault" not in a for a in decided)              # the reply is the knowledge's: no slip
     for knowledge in (anywhere, ""):                                # a free pick, or nothing said: the model invents
-        open_ = [_raw("dynamics", "dynamics", s, sim, knowledge=knowledge, observation="", state_json=quiet,
+        open_ = [_raw("dynamics", "dynamics", s, sim, knowledge=knowledge, observation=D.state_text(quiet),
                       action=2) for s in range(20)]
         wrong = [a for a in open_ if a.get("sim_fault") == "state"]
         assert len(wrong) >= 12
@@ -372,9 +369,9 @@ def test_errors_fall_where_the_knowledge_leaves_the_answer_open_and_are_named():
                 D.check_next_state(quiet, 2, a["next_state"])
     scores = json.dumps(read("A winning move earns +2.", "reward"))
     win = {"board": [1, 1, 0, 2, 2, 0, 0, 0, 0], "player_turn": 1}
-    told = _raw("reward", "reward", 0, sim, knowledge=scores, observation="", state_json=win, action=2,
-                next_state_json={"board": [1, 1, 1, 2, 2, 0, 0, 0, 0], "player_turn": 1})
+    told = _raw("reward", "reward", 0, sim, knowledge=scores, observation=D.state_text(win), action=2,
+                next_observation=D.state_text({"board": [1, 1, 1, 2, 2, 0, 0, 0, 0], "player_turn": 1}))
     assert told["reward"] == 2 and "sim_fault" not in told
-    untold = _raw("reward", "reward", 0, sim, knowledge="", observation="", state_json=win, action=2,
-                  next_state_json={"board": [1, 1, 1, 2, 2, 0, 0, 0, 0], "player_turn": 1})
+    untold = _raw("reward", "reward", 0, sim, knowledge="", observation=D.state_text(win), action=2,
+                  next_observation=D.state_text({"board": [1, 1, 1, 2, 2, 0, 0, 0, 0], "player_turn": 1}))
     assert untold["reward"] != 0 and untold["sim_fault"] == "reward"

@@ -20,7 +20,7 @@ from uri_core.settings import Settings, UnderstandSettings
 from uri_core.sim import reader
 from uri_core.store import Store
 from uri_core.understand.aggregate import aggregate_round, piece_text, should_stop, similarity_groups
-from uri_core.understand.extract import extract_batch
+from uri_core.understand.extract import extract_batch, extract_messages
 
 D = load_domain("tictactoe")
 
@@ -38,7 +38,8 @@ NEUTRAL = "Many families play it on paper during long journeys."
 
 
 class RecordingGateway:
-    """The real gateway, keeping the <text> section each extraction prompt carried and its answer."""
+    """The real gateway, keeping the paragraphs each extraction prompt carried (<context>, then the newest in
+    <text>) and its answer."""
 
     def __init__(self, gateway: Gateway) -> None:
         self.gateway = gateway
@@ -46,8 +47,9 @@ class RecordingGateway:
         self.statuses: list[str] = []
 
     async def acomplete(self, **kwargs: Any):
-        text = parse_request(kwargs["messages"]).sections["text"]
-        self.texts.append(text.split("\n\n"))
+        sections = parse_request(kwargs["messages"]).sections
+        context = sections["context"].split("\n\n") if "context" in sections else []
+        self.texts.append([*context, sections["text"]])
         answer = await self.gateway.acomplete(**kwargs)
         self.statuses.append(answer.value.status)
         return answer
@@ -72,14 +74,27 @@ def extract(segments: list[Segment], kind: str, settings: Settings) -> tuple[lis
 def test_extraction_accumulates_on_more_and_clears_on_none(settings: Settings) -> None:
     s = segs(MORE, HISTORY, MORE, SCORES, NEUTRAL, HISTORY)
     pieces, rec = extract(s, "reward", settings)
-    assert rec.statuses == ["more", "none", "more", "knowledge", "knowledge", "knowledge"]
+    # a paragraph that adds nothing to what its context taught is "none" too, and clears the context
+    assert rec.statuses == ["more", "none", "more", "knowledge", "none", "none"]
     assert rec.texts == [[MORE], [MORE, HISTORY],  # "none": the context is cleared
-                         [MORE], [MORE, SCORES], [MORE, SCORES, NEUTRAL], [MORE, SCORES, NEUTRAL, HISTORY]]
+                         [MORE], [MORE, SCORES], [MORE, SCORES, NEUTRAL], [HISTORY]]
     assert len(pieces) == 1 and "return 2" in pieces[0].code and "return 1" in pieces[0].code
-    # each piece keeps every paragraph of the context it came from, the repeats included
+    # each piece keeps every paragraph of the context it came from
     for p in pieces:
-        assert p.segment_ids == [s[2].id, s[3].id, s[4].id, s[5].id]
+        assert p.segment_ids == [s[2].id, s[3].id]
         assert p.kind == "reward" and p.round == 0
+
+
+def test_extraction_asks_only_for_what_the_newest_paragraph_adds(settings: Settings) -> None:
+    s = segs(MORE, SCORES, "Taking the centre earns +1.")
+    pieces, rec = extract(s, "reward", settings)
+    assert rec.statuses == ["more", "knowledge", "knowledge"]
+    third = parse_request(extract_messages(D, "reward", s)).sections
+    assert third["text"] == s[2].text and third["context"] == f"{MORE}\n\n{SCORES}"
+    assert "only the knowledge that the newest paragraph adds" in extract_messages(D, "reward", s)[1]["content"]
+    # the third answer gives the centre's reward alone, not the scores again
+    assert len(pieces) == 2 and "return 2" in pieces[0].code and "return 2" not in pieces[1].code
+    assert pieces[1].segment_ids == [s[0].id, s[1].id, s[2].id]
 
 
 def test_context_is_bounded_by_max_more_text(settings: Settings) -> None:

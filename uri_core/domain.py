@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 if TYPE_CHECKING:
     import gymnasium
@@ -48,6 +48,13 @@ class SimInfo(BaseModel):
     hints: dict[str, str]                   # role (policy|dynamics|reward) -> hints for inference
     inference_format_example: dict[str, str]
     scope_fields: str                       # what a scope lists for this game (prompts 13/14)
+    # the names pseudocode may use besides the observation's own fields, and one snippet per kind written with
+    # them (the paper's element_type_code_example_dict): extract, aggregate and instantiate show both
+    code_vocabulary: str = ""
+    code_example: dict[str, str] = Field(default_factory=dict)
+    # what a dynamics answer's next_state holds; a game that asks for some fields only completes the rest
+    # (Domain.complete_next_state)
+    next_state_keys: str = "every field of the observation, updated"
     reward_range: tuple[float, float] | None = None  # (lowest, highest) reward a move can get; None: unbounded
 
     @model_validator(mode="after")
@@ -97,7 +104,20 @@ class Domain(ABC):
         """The state as the prompts show it."""
 
     def action_text(self, action: int) -> str:
+        """The action as the prompts show it: its index first, then what it means."""
         return str(action)
+
+    def state_from_text(self, text: str) -> dict[str, Any]:
+        """The state that state_text wrote (its inverse); raises InvalidState saying what is wrong. The
+        simulated provider reads the prompts' states through it, so a game with a sim_responder has one."""
+        raise NotImplementedError(f"the game {self.name!r} cannot read its state back from text")
+
+    def complete_next_state(self, state: dict[str, Any], action: int, proposed: dict[str, Any]) -> dict[str, Any]:
+        """The whole next state from a dynamics answer's next_state (sim_info.next_state_keys), before the
+        game checks it (check_next_state); raises InvalidState naming what the answer lacks. By default the
+        answer is the whole state; a game that asks for a few key fields fills in the rest (the paper's
+        PostProcessObs)."""
+        return proposed
 
     # ------------------------------------------------ the imaginary MDP
     @abstractmethod

@@ -25,6 +25,7 @@ from uri_core.domain import Domain
 from uri_core.llm.pricing import count_prompt_tokens, price
 from uri_core.schemas import KINDS
 from uri_core.settings import Settings
+from uri_core.understand.extract import extract_messages
 from uri_core.understand.ingest import ingest
 
 ESTIMATED_ROLES = ("extract", "aggregate", "scope", "instantiate", "policy", "dynamics", "reward")
@@ -138,7 +139,7 @@ def estimate(settings: Settings, domain: Domain, assumptions: Assumptions | None
         for i in range(len(segments)):
             for length, p in enumerate(context_lengths(min(bound, i + 1), a.none_rate), start=1):
                 context = segments[i + 1 - length:i + 1]
-                add("extract", p, prompts.build("extract", info, kind, text="\n\n".join(s.text for s in context)))
+                add("extract", p, extract_messages(domain, kind, context))
 
     # ---------------------------------------------------------------- understand: aggregate rounds
     pieces = a.pieces_per_segment * len(segments)
@@ -177,21 +178,20 @@ def estimate(settings: Settings, domain: Domain, assumptions: Assumptions | None
         ret = _pieces(min(rh.n_ret, max(1, math.ceil(pieces))), a.piece_chars)
         add("instantiate", starts + n_traj * (instantiations - 1),
             prompts.build("instantiate", info, kind, knowledge=[{k: p[k] for k in ("title", "code")} for p in ret],
-                          observation=text, state_json=state))
+                          observation=text))
     legal = domain.legal_actions(state)
     action = legal[0] if legal else 0
     add("policy", n_traj * steps, prompts.build("policy", info, "policy", knowledge=code, observation=text,
-                                                state_json=state, legal_actions=legal))
+                                                legal_actions=legal))
     if rh.dynamics_reward:
         add("dynamics", n_traj * steps, prompts.build("dynamics_reward", info, "dynamics", knowledge=code,
-                                                      reward_knowledge=code, observation=text, state_json=state,
-                                                      action=action))
+                                                      reward_knowledge=code, observation=text,
+                                                      action=domain.action_text(action)))
     else:
         add("dynamics", n_traj * steps, prompts.build("dynamics", info, "dynamics", knowledge=code,
-                                                      observation=text, state_json=state, action=action))
+                                                      observation=text, action=domain.action_text(action)))
         add("reward", n_traj * steps, prompts.build("reward", info, "reward", knowledge=code, observation=text,
-                                                    state_json=state, action=action,
-                                                    next_state_json=json.loads(json.dumps(state))))
+                                                    action=domain.action_text(action), next_observation=text))
 
     out: list[RoleEstimate] = []
     for role, row in rows.items():

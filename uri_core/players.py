@@ -51,8 +51,8 @@ class LLMAgentPlayer(Opponent):
         legal = self.domain.legal_actions(state)
         text = self.domain.state_text(state)
         knowledge = self.retrieve(text) if self.passages is not None else None
-        messages = prompts.build("agent", self.domain.sim_info, observation=text, state_json=state,
-                                 legal_actions=legal, knowledge=knowledge)
+        messages = prompts.build("agent", self.domain.sim_info, observation=text, legal_actions=legal,
+                                 knowledge=knowledge)
 
         def check(answer: AgentAnswer) -> None:
             if answer.action not in legal:

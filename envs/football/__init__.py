@@ -69,6 +69,13 @@ class FootballDomain(Domain):
     def action_text(self, action: int) -> str:
         return f"{action} (action_{S.ACTION_NAMES[action]})"
 
+    def state_from_text(self, text: str) -> dict[str, Any]:
+        return S.from_text(text)
+
+    def complete_next_state(self, state: dict[str, Any], action: int, proposed: dict[str, Any]) -> dict[str, Any]:
+        from envs.football.post_process import complete
+        return complete(state, int(action), proposed)
+
     def initial_states(self, n: int, seed: int) -> list[dict[str, Any]]:
         """`n` states drawn (with replacement beyond the stored count) from the rule-based AI's matches
         against the hard built-in AI, stored in data/initial_states.parquet."""

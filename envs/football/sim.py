@@ -40,17 +40,17 @@ from dataclasses import dataclass
 from typing import Any
 
 from envs.football import primitives as P
+from envs.football.post_process import apply_sticky, key_fields, step_zone
 from envs.football.reading import FootballGrammar
 from envs.football.state import (
-    ACTION_DIRECTION,
     ACTION_NAMES,
     DIRECTION_STEP,
     MATCH_STEPS,
     N_ACTIONS,
     N_ZONES_X,
     N_ZONES_Y,
-    STICKY_OF_DIRECTION,
     canonical,
+    from_text,
     game_time,
 )
 from uri_core.domain import InvalidState
@@ -76,7 +76,6 @@ from uri_core.sim.rules import (
 
 GRAMMAR = FootballGrammar()
 PARAMS = {"policy": ("obs",), "dynamics": ("obs", "action", "nxt"), "reward": ("obs", "action", "nxt")}
-_DIRECTION_STICKY = set(STICKY_OF_DIRECTION.values())
 DEFAULT_SHOT = 0.1      # an uninformed guess at a shot's chance
 DEFAULT_DUEL = 0.5      # a contested ball changes hands with a coin flip's chance
 
@@ -169,15 +168,6 @@ class Imagination:
 
 # ------------------------------------------------------------------ the mechanics sim_info states
 
-def _clip(zone: list[int]) -> list[int]:
-    return [min(max(zone[0], 1), N_ZONES_X), min(max(zone[1], 1), N_ZONES_Y)]
-
-
-def _step_zone(zone: list[int], direction: str) -> list[int]:
-    dx, dy = DIRECTION_STEP[direction]
-    return _clip([zone[0] + dx, zone[1] + dy])
-
-
 def _in_direction(state: dict[str, Any], passer: int) -> list[int]:
     """The passer's teammates within 90 degrees of his direction (all of them if he faces none)."""
     mates = [i for i in range(11) if i != passer]
@@ -238,21 +228,6 @@ def _give(nxt: dict[str, Any], player: int) -> None:
                ball_zone=list(nxt[f"player_{player}"]["zone"]))
 
 
-def _sticky(state: dict[str, Any], nxt: dict[str, Any], action: int) -> None:
-    me = nxt[f"player_{state['active_player']}"]
-    sticky = list(state["sticky_actions"])
-    if action in ACTION_DIRECTION:
-        me["direction"] = ACTION_DIRECTION[action]
-        sticky = [s for s in sticky if s not in _DIRECTION_STICKY] + [STICKY_OF_DIRECTION[me["direction"]]]
-    elif action == 14:
-        me["direction"] = "none"
-        sticky = [s for s in sticky if s not in _DIRECTION_STICKY]
-    elif action in (13, 15, 17, 18):
-        name = "Sprint" if action in (13, 15) else "Dribble"
-        sticky = [s for s in sticky if s != name] + ([name] if action in (13, 17) else [])
-    nxt["sticky_actions"] = sticky
-
-
 def imagine(state: dict[str, Any], action: int, codes: list[str], rng: random.Random) -> tuple[dict[str, Any], str]:
     """The imagined zone-level step: the next state and a sentence saying what happened and who decided it."""
     return imagine_with(Imagination(codes, state, action, rng), state, action)
@@ -265,7 +240,7 @@ def imagine_with(know: Imagination, state: dict[str, Any], action: int) -> tuple
     nxt["step"] = state["step"] + 1
     nxt["time"] = game_time(nxt["step"])
     nxt["game_mode"] = "Normal"
-    _sticky(state, nxt, action)
+    apply_sticky(state, nxt, action)
     active, owner = state["active_player"], state["ball_ownership_player"]
     story = f"action_{ACTION_NAMES[action]}"
     if owner == active and P.is_pass(action):
@@ -278,12 +253,12 @@ def imagine_with(know: Imagination, state: dict[str, Any], action: int) -> tuple
         return _their_shot(state, nxt, know, shooter, story)
     for i in range(22):
         p = nxt[f"player_{i}"]
-        p["zone"] = _step_zone(p["zone"], p["direction"])
+        p["zone"] = step_zone(p["zone"], p["direction"])
     if owner >= 0:
         nxt["ball_zone"] = list(nxt[f"player_{owner}"]["zone"])
         nxt["ball_direction"] = nxt[f"player_{owner}"]["direction"]
     else:
-        nxt["ball_zone"] = _step_zone(state["ball_zone"], state["ball_direction"])
+        nxt["ball_zone"] = step_zone(state["ball_zone"], state["ball_direction"])
         here = [i for i in range(22) if nxt[f"player_{i}"]["zone"] == nxt["ball_zone"]]
         if here:
             taker = rng.choice(here)
@@ -397,12 +372,12 @@ def _finish(nxt: dict[str, Any]) -> dict[str, Any]:
 
 
 def _corrupt(nxt: dict[str, Any], rng: random.Random) -> tuple[dict[str, Any], str]:
+    """A slip in the key fields of a next state."""
     bad = copy.deepcopy(nxt)
     kind = rng.choice(["teleport", "ball_off_owner", "wrong_step"])
     if kind == "teleport":
-        i = rng.randrange(22)
-        z = bad[f"player_{i}"]["zone"]
-        bad[f"player_{i}"]["zone"] = [z[0] + 3 if z[0] <= 17 else z[0] - 3, z[1]]
+        z = bad["active_player_zone"]
+        bad["active_player_zone"] = [z[0] + 3 if z[0] <= 17 else z[0] - 3, z[1]]
     elif kind == "ball_off_owner" and bad["ball_ownership_player"] >= 0:
         z = bad["ball_zone"]
         bad["ball_zone"] = [z[0], z[1] + 2 if z[1] <= 10 else z[1] - 2]
@@ -516,11 +491,12 @@ _FIELDS = (("game_mode", "game_mode"), ("have_ball", "ball_ownership"), ("ball_i
            ("minute", "time"), ("sprinting", "sticky_actions"), ("dribbling", "sticky_actions"))
 
 
-def _state(request: SimRequest, tag: str = "state_json") -> dict[str, Any]:
-    raw = request.json(tag)
-    if raw is None:
+def _state(request: SimRequest, tag: str = "observation") -> dict[str, Any]:
+    """The state of the observation text in section <tag> (state.from_text); InvalidState where it does not read."""
+    body = request.sections.get(tag)
+    if body is None:
         raise ValueError(f"the {request.role} prompt has no <{tag}> section")
-    return canonical(raw)
+    return from_text(body)
 
 
 def _action(request: SimRequest) -> int:
@@ -595,7 +571,8 @@ class FootballResponder:
     def _dynamics(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         state, action = _state(request), _action(request)
         know = Imagination(knowledge_codes(request.sections.get("knowledge", "")), state, action, rng)
-        nxt, story = imagine_with(know, state, action)
+        full, story = imagine_with(know, state, action)
+        nxt = key_fields(full, state["active_player"])  # the game completes the rest (post_process)
         fault = ""
         if rng.random() < error_chance(sim.dynamics_error_rate, not know.guessed, sim):
             bad, kind = _corrupt(nxt, rng)
@@ -608,7 +585,7 @@ class FootballResponder:
     def _reward(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         state, action = _state(request), _action(request)
         try:
-            nxt = _state(request, "next_state_json")
+            nxt = _state(request, "next_observation")
         except InvalidState as exc:
             # a dynamics answer that stayed wrong after its re-asks: the rollout flags the step and ends the
             # trajectory there, and a reward model still answers about it rather than refusing the request

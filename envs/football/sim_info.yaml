@@ -72,13 +72,15 @@ hints:
     the bottom right. Therefore, the most appropriate action for Forward Player 2 in this situation would be:
     action_bottom_right"
   dynamics: >-
-    Important keys in the observation: score, the current score of the match, a list of two integers such as
-    [0,0]; step, the current step of the match (one more in the next state); ball_ownership, 1 for left team,
-    2 for right team, 0 for no team/during passing; the active player's zone [x,y]; ball_zone, the ball
-    position [x,y]. NOTE: if a player owns the ball, his zone and the ball zone must be the same. A player
-    moves at most one zone per step. For instance, if the current observation shows the Left team player 3 in
-    zone (12,4) and the chosen action is "Top," the next observation should show the player in zone (12,5).
-    After a goal, play restarts from the centre (zone (10, 6)) with a KickOff.
+    Give only the key fields of the next observation (one step, 1.8 s, later); the game fills in the rest itself
+    (every other player moves one zone in his direction, the ball's owner stands in the ball's zone). Key fields:
+    step, one more than now; score, a list of two integers [left, right]; ball_ownership, 1 for the Left team,
+    2 for the Right team, 0 for no team or during a pass; ball_ownership_player, the owner's index (0-21) or -1;
+    ball_zone, the ball's zone [x, y]; active_player_zone, the zone [x, y] of the player you control now. NOTE:
+    if a player owns the ball, his zone and the ball zone must be the same. A player moves at most one zone per
+    step. For instance, if the current observation shows the Left team player 3 in zone (12,4) and the chosen
+    action is action_top, the next observation should show him in zone (12,5). After a goal, play restarts from
+    the centre (zone (10, 6)) with a KickOff.
   reward: >-
     Based on the current texted observation and the action set, generate the dense reward of the current
     step's action and state, based on the reward code above. The rewards should be one of -2, -1, 0, 1, or 2.
@@ -87,7 +89,7 @@ hints:
     advance towards the right goal (x = 20) and shoot near the penalty area (x > 18, 4 < y < 8).
 inference_format_example:
   policy: '{"thought": "give your thought to generate the action of the current step''s state, based on the policy code above.", "action": 5}'
-  dynamics: '{"thought": "the ball and player 3 are in the zone [9,4], the active player controls the ball and goes top, the Right team has a very low chance to intercept, so the ball will be in the zone [9,5] in the next step.", "next_state": {"...": "every key of state_json, updated"}, "terminal": false}'
+  dynamics: '{"thought": "the ball and player 3 are in the zone [9,4], the active player controls the ball and goes top, the Right team has a very low chance to intercept, so the ball will be in the zone [9,5] in the next step.", "next_state": {"step": 2, "score": [0, 0], "ball_ownership": 1, "ball_ownership_player": 3, "ball_zone": [9, 5], "active_player_zone": [9, 5]}, "terminal": false}'
   reward: '{"thought": "give your thought to generate the dense reward of the current step''s action and state, based on the reward code above.", "reward": 1}'
   agent: '{"thought": "the ball is one zone to the east, so I run right.", "action": 5}'
 # The reward hint's scale: one of -2, -1, 0, 1 or 2 (the simulated reward model clamps to it too).
@@ -96,3 +98,22 @@ scope_fields: >-
   the game mode, which team owns the ball, the active player's role and zone (own half, midfield, final third,
   penalty area, wing or centre), the ball's zone and direction, the score and time, and how close the
   nearest opponents are
+next_state_keys: >-
+  only the key fields step, score, ball_ownership, ball_ownership_player, ball_zone and active_player_zone
+code_vocabulary: |-
+  obs is the observation as a record of the fields the text shows: obs.step, obs.score ([left, right]), obs.game_mode, obs.sticky_actions, obs.active_player (the index of the player you control), obs.ball_zone ([x, y]), obs.ball_direction, obs.ball_ownership (US 1, THEM 2, NOBODY 0), obs.ball_ownership_player (-1: nobody), and obs.player_0 ... obs.player_21, each with .team, .role, .zone and .direction; action is the action's index, nxt the next observation. Besides Python's own (len, abs, min, max, any, all) you may use: the actions by name (action_idle ... action_release_dribble), MOVES and PASSES; is_move(a), is_pass(a), is_shot(a); OPPONENT_GOAL [20, 6], OWN_GOAL [1, 6], CENTRE_SPOT [10, 6]; my_zone(obs), my_role(obs), facing(obs), ball_zone(obs), ball_owner(obs), zone_of(obs, i), role_of(obs, i); i_have_ball(obs), we_have_ball(obs), teammate_has_ball(obs), they_have_ball(obs), ball_is_loose(obs); sprinting(obs), dribbling(obs); for a zone z: in_own_half(z), in_opponent_half(z), in_own_box(z), in_opponent_box(z), near_own_box(z), near_opponent_box(z), on_wing(z), in_front_of_goal(z), distance_to_goal(z), distance_to_own_goal(z) (metres), angle_to_goal(z) (degrees); distance(a, b), direction_to(a, b); move_towards(obs, z), dribble_towards(obs, z) (the action that takes the player you control towards z); nearest_opponent(obs, z), nearest_teammate(obs, z), opponents_near(obs, z, zones), teammates_near(obs, z, zones), space_ahead(obs), teammate_in_direction(obs, i, direction), on_ball_path(obs); game_mode(obs), minute(obs), score_difference(obs); between two observations: scored(obs, nxt), conceded(obs, nxt), lost_ball(obs, nxt), won_ball(obs, nxt), gained_ground(obs, nxt); choice(items), avoid(actions). A policy rule returns the action to take; a dynamics rule returns what decides the step: pass_to(player), intercepted(chance), goal_chance(chance), loses_ball(chance), wins_ball(chance), restart(mode), kickoff_by('conceding' or 'scoring'); a reward rule returns the reward; a rule that does not apply returns nothing. Put a constant PRIORITY = n in a rule (1 first) where the text ranks it.
+code_example:
+  policy: |-
+    def shoot_in_the_box(obs):
+        # with the ball in the opponent's penalty area, shoot
+        if i_have_ball(obs) and in_opponent_box(my_zone(obs)):
+            return action_shot
+  dynamics: |-
+    def close_range_shot(obs, action, nxt):
+        # a shot from inside the penalty area scores about one time in three
+        if is_shot(action) and i_have_ball(obs) and in_opponent_box(my_zone(obs)):
+            return goal_chance(0.3)
+  reward: |-
+    def reward_goal(obs, action, nxt):
+        if scored(obs, nxt):
+            return 2

@@ -8,6 +8,7 @@ bottom touchline), hence the flip.
 from __future__ import annotations
 
 import math
+import re
 from typing import Any
 
 import numpy as np
@@ -278,3 +279,32 @@ def check_transition(state: dict[str, Any], action: int, proposed: Any) -> dict[
             raise InvalidState(f"action {ACTION_NAMES[action]} moves the active player {state['active_player']} "
                                f"from {active['zone']} towards {want}, but the next state has him at {got}")
     return nxt
+
+
+_TEXT_HEAD = re.compile(
+    r"^Time: .*? \(step (?P<step>\d+) of \d+\); score Left (?P<left>\d+) - (?P<right>\d+) Right; "
+    r"game mode: (?P<mode>\w+)\.\n"
+    r"Ball: zone \((?P<bx>\d+), (?P<by>\d+)\), moving (?P<bdir>\w+), owned by (?P<owned>no team|the Left team|"
+    r"the Right team)[^\n]*?(?:, player (?P<owner>\d+))?\.\n"
+    r"You control Left player (?P<active>\d+) \(\w+\) at zone \(\d+, \d+\); sticky actions: (?P<sticky>[^\n]*)\.$",
+    re.MULTILINE)
+_TEXT_PLAYER = re.compile(r"^- (?P<role>\w+) Player (?P<i>\d+) is at Zone\((?P<x>\d+),(?P<y>\d+)\), "
+                          r"facing (?P<dir>\w+)$", re.MULTILINE)
+
+
+def from_text(text: str) -> dict[str, Any]:
+    """The state that to_text wrote, checked (canonical); InvalidState says which line does not read."""
+    head = _TEXT_HEAD.search(text)
+    if head is None:
+        raise InvalidState("the observation text lacks its three opening lines (time and score, ball, the player "
+                           "you control) in the form the game writes them")
+    players = {f"player_{int(m['i'])}": {"team": "Left" if int(m["i"]) < 11 else "Right", "role": m["role"],
+                                         "zone": [int(m["x"]), int(m["y"])], "direction": m["dir"]}
+               for m in _TEXT_PLAYER.finditer(text)}
+    sticky = [] if head["sticky"] == "none" else [s.strip() for s in head["sticky"].split(",")]
+    ownership = {"no team": 0, "the Left team": 1, "the Right team": 2}[head["owned"]]
+    return canonical({
+        "step": int(head["step"]), "score": [int(head["left"]), int(head["right"])], "game_mode": head["mode"],
+        "sticky_actions": sticky, "active_player": int(head["active"]), "ball_ownership": ownership,
+        "ball_ownership_player": int(head["owner"]) if head["owner"] is not None else -1,
+        "ball_zone": [int(head["bx"]), int(head["by"])], "ball_direction": head["bdir"], **players})

@@ -10,6 +10,7 @@ import numpy as np
 
 from envs.tictactoe import game
 from envs.tictactoe.env import ENV_ID, TicTacToeEnv, register
+from envs.tictactoe.observation import state_from_text
 from envs.tictactoe.players import MinimaxNoisePlayer, MinimaxPlayer, RandomPlayer
 from uri_core.domain import Domain, IllegalAction, InvalidState, Opponent, SimInfo
 from uri_core.players import LLMAgentPlayer
@@ -48,7 +49,13 @@ class TicTacToeDomain(Domain):
                 f"available positions: {game.empty_cells(board)}")
 
     def action_text(self, action: int) -> str:
-        return f"place a mark in cell {action}"
+        return f"{action} (place the mark in cell {action})"
+
+    def state_from_text(self, text: str) -> dict[str, Any]:
+        try:
+            return state_from_text(text)
+        except ValueError as err:
+            raise InvalidState(f"observation: {err}") from err
 
     # ------------------------------------------------------------------ imaginary MDP
     def initial_states(self, n: int, seed: int) -> list[dict[str, Any]]:

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from envs.tictactoe import primitives as P
+from envs.tictactoe.observation import state_from_text
 from envs.tictactoe.reading import TicTacToeGrammar
 from uri_core.llm.sim import SimRequest
 from uri_core.settings import SimSettings
@@ -78,11 +79,12 @@ class GameOver:
     winner: int | None
 
 
-def _state(request: SimRequest, tag: str = "state_json") -> tuple[list[int], int]:
-    raw = request.json(tag)
-    if not isinstance(raw, dict) or not isinstance(raw.get("board"), list) or len(raw["board"]) != 9 \
-            or raw.get("player_turn") not in (1, 2):
-        raise ValueError(f"the {request.role} prompt has no valid <{tag}> section (board of 9 cells, player_turn 1|2)")
+def _state(request: SimRequest, tag: str = "observation") -> tuple[list[int], int]:
+    """The board and the mark to move of the observation text in section <tag> (observation.state_from_text)."""
+    try:
+        raw = state_from_text(request.sections.get(tag, ""))
+    except ValueError as err:
+        raise ValueError(f"the {request.role} prompt has no valid <{tag}> section: {err}") from err
     return [int(v) for v in raw["board"]], int(raw["player_turn"])
 
 
@@ -242,7 +244,7 @@ class TicTacToeResponder:
         board, turn = _state(request)
         action = _action(request)
         try:
-            next_board, _ = _state(request, "next_state_json")
+            next_board, _ = _state(request, "next_observation")
         except ValueError:
             next_board = P.place(board, action, turn) if 0 <= action < 9 else list(board)
         effects = Effects()

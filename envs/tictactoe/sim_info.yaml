@@ -47,6 +47,9 @@ hints:
     the game is over, imagine O's reply (one O mark in an empty cell) and give the board when it is X's turn
     again (player_turn 1). If a move ends the game (three in a line, or a full board), give the final board
     and terminal true. Earlier marks never change.
+  agent: >-
+    Cells are numbered 0 1 2 / 3 4 5 / 6 7 8 from the top-left; you play the mark whose turn it is, in an empty
+    cell.
   reward: >-
     Based on current state, action, and resulting state, compute rewards as: +2 winning move; +1 blocking the
     opponent's winning move; 0 neutral move; -1 missing an opportunity to block; -2 a move leading to a loss.
@@ -71,3 +74,22 @@ reward_range: [-2, 2]
 scope_fields: >-
   "board: [(?), (?), (?), (?), (?), (?), (?), (?), (?)]", where "?" is replaced with the preferred values of
   each cell (0, 1, 2) or "any" if all values are suitable, and "player_turn: [?]" with the preferred player(s).
+next_state_keys: >-
+  board (the nine cells after the learner's mark and the opponent's reply) and player_turn (1 again, unless the
+  game is over)
+code_vocabulary: |-
+  board is the list of nine cells (EMPTY 0, X 1, O 2) numbered 0 1 2 / 3 4 5 / 6 7 8 from the top-left, player the mark to move (1 or 2), action the cell it plays, next_board the board after the step. Besides Python's own (len, any, all, min, max, comprehensions) you may use: EMPTY, X, O; CENTRE (4), CORNERS [0, 2, 6, 8], EDGES [1, 3, 5, 7], LINES (the eight lines as triples of cells); opponent(mark); empty_cells(board); place(board, cell, mark) (a copy with the mark placed); has_line(board, mark); winning_cells(board, mark) (the empty cells that complete a line of mark); opposite(cell) (mirrored through the centre); choice(cells) (any one of them); avoid(cells) (they are never to be played). A policy rule returns the cell to play; a dynamics rule returns reply(cell), the opponent's answer, or game_over(winner) (winner None for a draw); a reward rule returns the reward; a rule that does not apply returns nothing. Put a constant PRIORITY = n in a rule (1 first) where the text ranks it.
+code_example:
+  policy: |-
+    def take_centre(board, player):
+        # the first move goes to the centre
+        if len(empty_cells(board)) == 9:
+            return CENTRE
+  dynamics: |-
+    def three_in_a_row_ends_the_game(board, player, action):
+        if has_line(place(board, action, player), player):
+            return game_over(player)
+  reward: |-
+    def reward_win(board, player, action, next_board):
+        if action in winning_cells(board, player):
+            return 2

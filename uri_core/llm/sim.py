@@ -1,7 +1,7 @@
 """The offline simulated provider `sim/<domain>`: an honest stand-in for every LLM role.
 
 It answers only from what the prompt holds: the role from the prompt's `# Task:` heading, the
-inputs from its tagged sections (<text>, <knowledge>, <state_json> ...). The game supplies the
+inputs from its tagged sections (<text>, <knowledge>, <observation> ...). The game supplies the
 answers through its SimResponder; this frame adds determinism (the same request and seed give the
 same answer), the configured error rates, and fault injection (latency, malformed JSON, errors).
 """
@@ -134,7 +134,8 @@ class SimEngine:
         if domain not in self._responders:
             from uri_core.domain import load_domain
             from uri_core.llm.sim_combined import WithCombinedRole
-            self._responders[domain] = WithCombinedRole(load_domain(domain).sim_responder())
+            game = load_domain(domain)
+            self._responders[domain] = WithCombinedRole(game.sim_responder(), game)
         return self._responders[domain]
 
     def draw_fault(self) -> str | None:

@@ -2,8 +2,9 @@
 request that asks for the next state and the reward at once.
 
 A model answering both parts reads each part's knowledge for that part: here the game's own dynamics
-answer to the request, then its own reward answer about the next state that answer gave. Every other
-role goes to the game's responder unchanged.
+answer to the request, then its own reward answer about the next state that answer gave (as the game
+completes and writes it, as the rollout shows a reward model the next observation). Every other role goes
+to the game's responder unchanged.
 """
 
 from __future__ import annotations
@@ -11,9 +12,11 @@ from __future__ import annotations
 import dataclasses
 import json
 import random
+import re
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from uri_core.domain import Domain
     from uri_core.llm.sim import SimRequest, SimResponder
     from uri_core.settings import SimSettings
 
@@ -21,8 +24,19 @@ COMBINED_ROLE = "dynamics_reward"
 
 
 class WithCombinedRole:
-    def __init__(self, responder: SimResponder) -> None:
-        self.responder = responder
+    def __init__(self, responder: SimResponder, domain: Domain) -> None:
+        self.responder, self.domain = responder, domain
+
+    def next_observation(self, sections: dict[str, str], proposed: Any) -> str:
+        """The next state of the dynamics part as the game writes it; its JSON where the game cannot make one."""
+        from uri_core.domain import DomainError
+
+        try:
+            state = self.domain.state_from_text(sections.get("observation", ""))
+            action = int(re.search(r"-?\d+", sections.get("action", ""))[0])  # type: ignore[index]
+            return self.domain.state_text(self.domain.complete_next_state(state, action, proposed))
+        except (DomainError, KeyError, TypeError, ValueError, IndexError):
+            return json.dumps(proposed, ensure_ascii=False)
 
     def respond(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         if request.role != COMBINED_ROLE:
@@ -31,7 +45,7 @@ class WithCombinedRole:
         dynamics = self.responder.respond(dataclasses.replace(request, role="dynamics", sections=sections), rng, sim)
         reward_sections = {**sections, "knowledge_type": "reward",
                            "knowledge": request.sections.get("reward_knowledge", ""),
-                           "next_state_json": json.dumps(dynamics.get("next_state"), ensure_ascii=False)}
+                           "next_observation": self.next_observation(sections, dynamics.get("next_state"))}
         reward = self.responder.respond(dataclasses.replace(request, role="reward", sections=reward_sections),
                                         rng, sim)
         thought = " ".join(t for t in (dynamics.get("thought"), reward.get("thought")) if t)

@@ -4,6 +4,9 @@ Every prompt is one system message and one user message. The user message starts
 `# Task: <role>` heading and carries its inputs in tagged sections (<text>...</text>), so that
 both a real model and the offline simulator can read them. Templates are plain text files beside
 this module, named after the role.
+
+A state appears once in a prompt, as the game writes it (<observation>, Domain.state_text; the next state
+in <next_observation>); an action as its index and meaning (<action>, Domain.action_text).
 """
 
 from __future__ import annotations
@@ -42,6 +45,9 @@ def build(role: str, info: SimInfo, kind: str | None = None, **sections: Any) ->
         "knowledge_type_desc": info.knowledge_type.get(kind or "", ""),
         "knowledge_function_example": info.knowledge_function_example.get(kind or "", ""),
         "knowledge_format": info.knowledge_format.get(kind or "", ""),
+        "code_vocabulary": info.code_vocabulary,
+        "code_example": info.code_example.get(kind or "", ""),
+        "next_state_keys": info.next_state_keys,
         "hint": info.hints.get(kind or role, ""),
         "inference_format_example": info.inference_format_example.get(kind or role, ""),
         # the dynamics_reward prompt asks for the reward beside the next state

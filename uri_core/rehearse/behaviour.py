@@ -33,7 +33,7 @@ class BehaviourPlayer(Opponent):
             answer = await self.r.gateway.acomplete(
                 stage=self.r.stage, role="policy", response_model=PolicyAnswer, seed=seed,
                 messages=prompts.build("policy", d.sim_info, "policy", knowledge=code,
-                                       observation=d.state_text(state), state_json=state, legal_actions=legal),
+                                       observation=d.state_text(state), legal_actions=legal),
                 check=rejecting(lambda a: d.check_action(state, a.action)))
         except InvalidAnswerError:
             answer = None

@@ -20,6 +20,7 @@ still outside, kept and flagged reward_valid=False.
 from __future__ import annotations
 
 import asyncio
+import json
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -77,7 +78,7 @@ async def instantiate(r: Rehearsal, state: dict, kind: str, seed: int | None) ->
         pieces = await r.retriever.aretrieve(text, kind)
     messages = prompts.build("instantiate", r.domain.sim_info, kind,
                              knowledge=[{"id": p.id, "title": p.title, "code": p.code} for p in pieces],
-                             observation=text, state_json=state)
+                             observation=text)
     try:
         answer = (await r.gateway.acomplete(stage=r.stage, role="instantiate", messages=messages,
                                             response_model=InstantiateAnswer, seed=seed)).value
@@ -90,7 +91,7 @@ async def instantiate(r: Rehearsal, state: dict, kind: str, seed: int | None) ->
 def _dynamics_check(d: Domain, state: dict, action: int, canonical: dict):
     """A check of a dynamics answer that leaves the game's canonical next state in `canonical`."""
     def check(a: DynamicsAnswer) -> None:
-        nxt = d.check_next_state(state, action, a.next_state)
+        nxt = d.check_next_state(state, action, d.complete_next_state(state, action, a.next_state))
         if d.is_terminal(nxt) != a.terminal:
             raise DomainError(f"terminal is {a.terminal}, but in the state you gave the game is "
                               f"{'over' if d.is_terminal(nxt) else 'not over'}")
@@ -177,7 +178,7 @@ async def _rollout(r: Rehearsal, trajectory_id: str, initial: dict, out: list[Tr
         policy = await r.gateway.acomplete(
             stage=r.stage, role="policy", response_model=PolicyAnswer, seed=call_seed(trajectory_id, step, "policy"),
             messages=prompts.build("policy", d.sim_info, "policy", knowledge=code["policy"], observation=text,
-                                   state_json=state, legal_actions=legal),
+                                   legal_actions=legal),
             check=rejecting(lambda a, state=state: d.check_action(state, a.action)))
         action = policy.value.action
         knowledge_ids = sorted({i for ids in used.values() for i in ids})
@@ -201,7 +202,7 @@ async def _rollout(r: Rehearsal, trajectory_id: str, initial: dict, out: list[Tr
             seed=call_seed(trajectory_id, step, "dynamics"),
             messages=prompts.build("dynamics_reward" if combined else "dynamics", d.sim_info, "dynamics",
                                    knowledge=code["dynamics"], reward_knowledge=code["reward"] if combined else None,
-                                   observation=text, state_json=state, action=action),
+                                   observation=text, action=d.action_text(action)),
             check=all_checks(rejecting(check_dynamics) if validate else None,
                              reward_check(d) if combined else None))
         terminal = bool(dynamics.value.terminal)
@@ -210,8 +211,8 @@ async def _rollout(r: Rehearsal, trajectory_id: str, initial: dict, out: list[Tr
         if validate:
             next_state = dict(canonical) if state_valid else dynamics.value.next_state
             usable = state_valid
-        else:  # the model's next state is kept as it is; the flag only records whether the game agrees
-            next_state = dynamics.value.next_state
+        else:  # the model's next state is kept (completed where it can be); the flag only records whether the game agrees
+            next_state = _completed(d, state, action, dynamics.value.next_state)
             usable = _usable(d, next_state)
 
         if combined:
@@ -222,7 +223,7 @@ async def _rollout(r: Rehearsal, trajectory_id: str, initial: dict, out: list[Tr
                 stage=r.stage, role="reward", response_model=RewardAnswer,
                 seed=call_seed(trajectory_id, step, "reward"),
                 messages=prompts.build("reward", d.sim_info, "reward", knowledge=code["reward"], observation=text,
-                                       state_json=state, action=action, next_state_json=next_state),
+                                       action=d.action_text(action), next_observation=shown(d, next_state)),
                 check=reward_check(d))
             reward_valid = reward.valid
 
@@ -248,6 +249,22 @@ def sim_fault(*answers: Answer) -> str:
     named = {name for a in answers if a.model.startswith(SIM_PREFIX)
              for name in str(a.extras.get("sim_fault", "")).split(",")}
     return ",".join(n for n in FAULT_ORDER if n in named)
+
+
+def _completed(d: Domain, state: dict, action: int, proposed: dict) -> dict:
+    """The whole next state the game makes of a dynamics answer, or the answer as it is where it cannot."""
+    try:
+        return d.complete_next_state(state, action, proposed)
+    except DomainError:
+        return proposed
+
+
+def shown(d: Domain, state: dict) -> str:
+    """A state as the prompts show it; one the game cannot write (a wrong answer, kept) as its JSON."""
+    try:
+        return d.state_text(state)
+    except (DomainError, KeyError, TypeError, ValueError, IndexError):
+        return json.dumps(state, ensure_ascii=False)
 
 
 def _agrees(check, answer: DynamicsAnswer) -> bool:

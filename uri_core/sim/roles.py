@@ -17,23 +17,27 @@ _CONTINUES = re.compile(r"(:|as follows\.?|the following\.?)\s*$", re.IGNORECASE
 
 def extract(sections: Mapping[str, str], grammar: reader.Grammar,
             params: Mapping[str, Sequence[str]] | None = None) -> dict[str, Any]:
-    """The extract answer for a request's sections (knowledge_type, text)."""
+    """The extract answer for a request's sections (knowledge_type, the newest paragraph in text, the ones
+    before it in context): the pieces the text gives read with its context, less those the context gives alone."""
     kind = sections.get("knowledge_type", "").strip()
     if kind not in KINDS:
         raise ValueError(f"extract needs <knowledge_type> policy, dynamics or reward, got {kind!r}")
-    text = sections.get("text", "")
+    text, context = sections.get("text", ""), sections.get("context", "")
     last = [p for p in re.split(r"\n\s*\n", text.strip()) if p.strip()]
     if last and _CONTINUES.search(last[-1].strip()):
         return {"status": "more", "thought": "The text announces an explanation it does not yet give.",
                 "snippets": []}
-    reading = reader.read(text, grammar)
     kind_params = ", ".join(params[kind]) if params else None
-    snippets = [{"title": title, "code": code} for title, code in reader.pieces(reading, kind, params=kind_params)]
+    reading = reader.read(f"{context}\n\n{text}" if context.strip() else text, grammar)
+    given = set(reader.pieces(reader.read(context, grammar), kind, params=kind_params)) if context.strip() else set()
+    snippets = [{"title": title, "code": code} for title, code in reader.pieces(reading, kind, params=kind_params)
+                if (title, code) not in given]
     said = f"I read {len(reading.read)} of {len(reading.sentences)} sentences"
     if not snippets:
-        return {"status": "none", "thought": f"{said}; none teaches the {kind} of the game.", "snippets": []}
-    return {"status": "knowledge", "thought": f"{said}; {len(snippets)} paragraph(s) teach the {kind}.",
-            "snippets": snippets}
+        return {"status": "none", "thought": f"{said}; the newest paragraph adds nothing to the {kind} of the game.",
+                "snippets": []}
+    return {"status": "knowledge", "thought": f"{said}; the newest paragraph adds {len(snippets)} piece(s) of the "
+                                              f"{kind}.", "snippets": snippets}
 
 
 def aggregate(kind: str, pieces: Sequence[Mapping[str, Any]]) -> dict[str, Any]:

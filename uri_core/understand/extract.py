@@ -2,8 +2,9 @@
 
 The context grows by one paragraph per call. An answer "none" clears it (the paper's rule); "more"
 and "knowledge" keep it, and it never holds more than `max_more_text + 1` paragraphs (the oldest is
-dropped). While a paragraph stays in the context the model may give its knowledge again: such a
-repeat is the same piece, which then also records the newer paragraphs. The same knowledge taught
+dropped). The prompt shows the newest paragraph apart from the earlier ones and asks only for what it
+adds; a model that gives an earlier paragraph's knowledge again anyway gives the same piece, which then
+also records the newer paragraphs. The same knowledge taught
 again elsewhere in the book is a new piece; merging those is aggregation's job.
 """
 
@@ -15,6 +16,12 @@ from uri_core.llm.errors import InvalidAnswerError
 from uri_core.llm.gateway import Gateway
 from uri_core.schemas import ExtractAnswer, Knowledge, Segment, stable_id
 from uri_core.settings import Settings
+
+
+def extract_messages(domain: Domain, kind: str, context: list[Segment]) -> list[dict[str, str]]:
+    """The extract prompt: the newest paragraph in <text>, the ones before it still in the context in <context>."""
+    earlier = "\n\n".join(s.text for s in context[:-1]) or None
+    return prompts.build("extract", domain.sim_info, kind, context=earlier, text=context[-1].text)
 
 
 def piece_id(kind: str, round_: int, title: str, code: str, parents: list[str] | None = None) -> str:
@@ -30,10 +37,10 @@ async def extract_batch(segments: list[Segment], kind: str, gateway: Gateway, do
     context: list[Segment] = []
     for segment in segments:
         context = [*context, segment][-bound:]
-        messages = prompts.build("extract", domain.sim_info, kind, text="\n\n".join(s.text for s in context))
+        messages = extract_messages(domain, kind, context)
         try:
             answer = (await gateway.acomplete(stage="understand", role="extract", messages=messages,
-                                              response_model=ExtractAnswer, cut="text")).value
+                                              response_model=ExtractAnswer, cut="context")).value
         except InvalidAnswerError:  # counted as never valid in the ledger; the text is read as teaching nothing
             answer = ExtractAnswer(status="none")
         if answer.status == "none":
