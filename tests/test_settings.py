@@ -73,7 +73,7 @@ def test_every_role_has_a_default_temperature_and_max_tokens(clean_env):
     assert all(roles[r].temperature <= 0.2 for r in LOW)
     assert all(roles[r].temperature > 0.2 for r in ROLES if r not in LOW)
     assert {r: roles[r].max_tokens for r in ROLES} == {r: d.max_tokens for r, d in ROLE_DEFAULTS.items()}
-    assert roles["dynamics"].max_tokens >= 2 * 900  # a football state is ~900 tokens, and a thought comes first
+    # each ceiling holds a capable model's answer twice over: tests/test_capable_answers.py
     assert roles["extract"].max_tokens >= roles["policy"].max_tokens >= roles["reward"].max_tokens
 
 
