@@ -2,7 +2,8 @@
 
 Every step is seen from the learner: it is to move in `state`, picks `action` (policy LLM), the
 dynamics LLM imagines the state where the learner moves again (its move and the opponent's reply)
-or the end of the game, and the reward LLM scores the move (with rehearse.dynamics_reward, the
+or the end of the game (in the fields the game asks for, which it completes: Domain.complete_next_state),
+and the reward LLM scores the move (with rehearse.dynamics_reward, the
 dynamics answer gives the reward too). The game checks each proposal; a wrong one is re-asked within
 a bound and, if still wrong, kept with its validity flag (introspection must see the model's errors),
 and the trajectory ends there because nothing sound follows from it.
