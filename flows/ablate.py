@@ -61,8 +61,9 @@ def _run_variants(domain: str, preset: str, model: str | None, workspace: str | 
         settings = settings_for(domain, preset, model, str(ws), merged)
         summary = pipeline_flow.with_options(task_runner=task_runner(settings))(domain, preset, model, str(ws),
                                                                                 variant_book or book, merged)
+        rows_of = (*ROW_POLICIES, *load_domain(domain).baselines)
         for r in summary["evaluation"]:
-            if r["policy"] in ROW_POLICIES:
+            if r["policy"] in rows_of:
                 rows.append({"variant": name, **r})
     write_json(base.workspace / "reports" / report, rows)
     return rows
@@ -77,7 +78,7 @@ def run_ablations(domain: str, preset: str = "demo", model: str | None = None, w
 def book_variants(domain: str) -> dict[str, tuple[str | None, dict[str, Any]]]:
     game = load_domain(domain)
     # the behaviour policy plays by matches (LLM calls per move); the exact opponents keep the table cheap
-    exact = {"evaluate": {"opponents": ["random", "minimax", "minimax-noise"]}} if domain == "tictactoe" else {}
+    exact = {"evaluate": {"opponents": game.exact_opponents()}} if game.exact_opponents() else {}
     out: dict[str, tuple[str | None, dict[str, Any]]] = {
         SHIPPED: (None, exact), NO_BOOK: (None, {**exact, "rehearse": {"use_knowledge": False}})}
     for name, path in game.ablation_books().items():

@@ -87,8 +87,10 @@ def evaluate_cmd(
     if exact and games is not None:
         fail("give either --exact or --games, not both")
     if level is not None:
-        if not hasattr(domain, "evaluate_level"):
+        if not domain.levels():
             fail(f"{domain_name} has no built-in AI levels; use --opponent")
+        if level not in domain.levels():
+            fail(f"unknown level {level!r} for {domain_name}; levels: {', '.join(domain.levels())}")
         if exact:
             fail("--exact does not apply to --level matches")
         try:
@@ -126,8 +128,6 @@ def book_cmd(
     from uri_core.settings import RoleModel, load_settings
 
     domain = _load_domain(domain_name)
-    if not hasattr(domain, "generate_tutorial"):
-        fail(f"domain {domain_name} cannot generate a tutorial from trajectories")
     settings = load_settings()
     if model:
         settings.models["extract"] = RoleModel(model=model)
@@ -135,7 +135,7 @@ def book_cmd(
     try:
         report = domain.generate_tutorial(open_gateway(settings, domain.name), target, seed=seed, batch=batch,
                                           all_openings=all_openings)
-    except ValueError as err:
+    except (ValueError, NotImplementedError) as err:
         fail(str(err))
     emit(report, as_json)
 

@@ -235,8 +235,12 @@ def ablate(domain: str = DOMAIN, preset: str = PRESET, model: str = MODEL, works
 def play(domain: str = typer.Argument("tictactoe"), policy: str = typer.Option(None, "--policy",
          help="a trained policy file (default: the last checkpoint of the workspace)"),
          preset: str = PRESET, workspace: str = WORKSPACE, book: str = BOOK) -> None:
-    """Play O against a trained policy in the terminal."""
+    """Play a game in the terminal beside a trained policy (Tic-Tac-Toe: you play O against it)."""
     s = _checked(domain, preset, None, workspace, book)
+    from uri_core.domain import load_domain
+
+    if load_domain(domain).terminal_side is None:
+        fail(f"{domain} cannot be played in the terminal")
     if policy is None:
         from flows.reports import introspected_checkpoints
 

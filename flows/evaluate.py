@@ -2,7 +2,8 @@
 
 Two rows per opponent for the learned policy: its last checkpoint, and the mean of its best 3
 checkpoints against that opponent (the paper's figure; labelled as such, since choosing checkpoints
-by their evaluation score flatters the result). Exact where both move distributions are known,
+by their evaluation score flatters the result), and one row per baseline the game names
+(Domain.baselines: Blackjack's optimal policy, say). Exact where both move distributions are known,
 matches otherwise.
 """
 
@@ -44,9 +45,15 @@ def behaviour_player(rt: Runtime, settings: Settings) -> BehaviourPlayer:
 
 @task(task_run_name="evaluate {label} vs {opponent}", retries=1, retry_condition_fn=worth_retrying)
 def match_task(domain: str, settings: Settings, label: str, policy: str, opponent: str) -> MatchResult:
-    """`policy` is a checkpoint path, or 'behaviour' for the LLM policy the data came from."""
+    """`policy` is a checkpoint path, a built-in player's name, or 'behaviour' for the LLM policy the data came
+    from."""
     rt = runtime(domain, settings)
-    player = behaviour_player(rt, settings) if policy == "behaviour" else load_player(rt.domain, policy)
+    if policy == "behaviour":
+        player: Opponent = behaviour_player(rt, settings)
+    elif policy in rt.domain.players():
+        player = opponent_player(rt, policy)
+    else:
+        player = load_player(rt.domain, policy)
     opp = opponent_player(rt, opponent)
     result = exact_match(rt.domain, player, opp)
     if result is None:
@@ -80,6 +87,8 @@ def run_evaluate(domain: str, settings: Settings, checkpoints: list[str]) -> lis
                for cp in checkpoints for opp in opponents}
     behaviour = {opp: match_task.submit(domain, settings, BEHAVIOUR, "behaviour", opp) for opp in opponents} \
         if settings.evaluate.behaviour_games != 0 else {}
+    baselines = {(name, opp): match_task.submit(domain, settings, name, name, opp)
+                 for name in rt.domain.baselines for opp in opponents}
     rows: list[MatchResult] = []
     k = settings.evaluate.best_k
     for opp in opponents:
@@ -89,6 +98,7 @@ def run_evaluate(domain: str, settings: Settings, checkpoints: list[str]) -> lis
         rows.append(mean_result(BEST.format(k=len(best)), best))
         if opp in behaviour:
             rows.append(behaviour[opp].result())
+        rows += [baselines[(name, opp)].result() for name in rt.domain.baselines]
     table = [{"policy": r.policy, "opponent": r.opponent, "win": round(r.win, 4), "draw": round(r.draw, 4),
               "loss": round(r.loss, 4), "net": round(r.net, 4), "games": r.games, "exact": r.exact} for r in rows]
     create_markdown_artifact(key="evaluation", markdown="# Evaluation\n\n" + markdown_table(table))

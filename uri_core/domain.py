@@ -1,7 +1,28 @@
-"""The Domain protocol every game implements, and finding games by name.
+"""The game contract: the Domain every game implements, and finding games by name.
 
 Games are found through the entry-point group `uri.domains`, so a user's own game plugs in as its
-own package (`[project.entry-points."uri.domains"] mygame = "mypkg:MyDomain"`) without a change here.
+own package (`[project.entry-points."uri.domains"] mygame = "mypkg:MyDomain"`) without a change here;
+docs/adding-a-game.md walks through one. What a game must provide is abstract below; what it may provide
+has a default that says "this game has none":
+
+| capability | default | what the core does with it |
+|---|---|---|
+| `presets()` | none | `<preset>` for this game is the game's own preset of that name, in place of the core's |
+| `opponents()` | (required) | the other side of the real environment; the evaluation plays the learner against each |
+| `players()` | `opponents()` | built-in players of the learner's side (`uri evaluate --policy NAME`) |
+| `baselines` | none | players the evaluation scores beside the learned policy against every opponent |
+| `exact_outcome()` | None | exact (win, draw, loss) where both move distributions are known |
+| `exact_opponents()` | none | the opponents `exact_outcome` covers (the book ablation evaluates against these only) |
+| `levels()`, `evaluate_level()` | none | the game's built-in AI at named levels (`uri evaluate --level`) |
+| `terminal_side` | None | `uri play`: "opponent" (a person plays the environment's other side against the policy) or "player" (a person plays the learner's side, the policy's move shown) |
+| `sim_responder()` | None | the offline simulated provider `sim/<game>`; without it the game runs with real models only |
+| `generate_tutorial()` | none | `uri book`: a tutorial written from expert trajectories |
+
+**How the environment reports the state**: `make_env()` returns a gymnasium env whose `reset()` and every
+`step()` put the state dict (the one `state_text`, `state_vector`, `legal_actions` and the players read) in
+`info["state"]`, and, when a game ends, may put `"win"`, `"draw"` or `"loss"` (the learner's) in
+`info["outcome"]`; without it the sign of the return decides. tests/test_game_contract.py checks every
+registered game against this contract.
 """
 
 from __future__ import annotations
@@ -10,7 +31,7 @@ import functools
 from abc import ABC, abstractmethod
 from importlib.metadata import entry_points
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 import yaml
@@ -82,6 +103,14 @@ class Domain(ABC):
     state_dim: int
     # a built-in player whose self-play gives the real states shown beside the imaginary ones (figure 6)
     reference_player: str | None = None
+    # players of players() the evaluation scores beside the learned policy, against every opponent
+    baselines: tuple[str, ...] = ()
+    # uri play: which side a person plays in the terminal, or None where the game cannot be played there
+    terminal_side: Literal["opponent", "player"] | None = None
+
+    def presets(self) -> dict[str, dict[str, Any]]:
+        """The game's own presets (name -> settings), each used in place of the core's preset of that name."""
+        return {}
 
     # ------------------------------------------------ what the prompts need
     @property
@@ -123,11 +152,35 @@ class Domain(ABC):
 
     # ------------------------------------------------ the real game
     @abstractmethod
-    def make_env(self, opponent: str | Opponent = "random", **kwargs: Any) -> gymnasium.Env: ...
+    def make_env(self, opponent: str | Opponent = "random", **kwargs: Any) -> gymnasium.Env:
+        """The real game against `opponent`; `reset()` and `step()` put the state dict in `info["state"]`
+        and, at the end, may put the learner's "win", "draw" or "loss" in `info["outcome"]`."""
 
     @abstractmethod
     def opponents(self) -> dict[str, Any]:
         """Built-in opponent names -> factories taking keyword arguments (gateway=..., store=... for LLM ones)."""
+
+    def players(self) -> dict[str, Any]:
+        """Built-in players of the learner's side (name -> factory, as opponents()); by default the opponents,
+        where both sides play the same game (Tic-Tac-Toe)."""
+        return self.opponents()
+
+    def exact_opponents(self) -> list[str]:
+        """The opponents against which exact_outcome() gives an exact result for a player whose move
+        distribution is known."""
+        return []
+
+    def levels(self) -> list[str]:
+        """The built-in AI's named levels, played by evaluate_level()."""
+        return []
+
+    def evaluate_level(self, policy: str, level: str, games: int, **kwargs: Any) -> Any:
+        """`games` matches of `policy` (a name of players() or a policy path) against the built-in AI at `level`."""
+        raise NotImplementedError(f"{self.name} has no built-in AI levels")
+
+    def generate_tutorial(self, gateway: Any, out: Path, **kwargs: Any) -> dict[str, Any]:
+        """A tutorial written from expert trajectories through the gateway (appendix A.2)."""
+        raise NotImplementedError(f"{self.name} cannot write a tutorial from trajectories")
 
     def exact_outcome(self, player: Opponent, opponent: Opponent) -> tuple[float, float, float] | None:
         """Exact (win, draw, loss) of `player` (moving first) against `opponent`, where the game tree is small
@@ -139,7 +192,7 @@ class Domain(ABC):
         default from `reference_player` playing itself in the real environment; [] where the game has none."""
         if self.reference_player is None:
             return []
-        factories = self.opponents()
+        factories = {**self.opponents(), **self.players()}
         player, opponent = factories[self.reference_player](), factories[self.reference_player]()
         env = self.make_env(opponent=opponent)
         rng = np.random.default_rng(seed)
@@ -161,8 +214,9 @@ class Domain(ABC):
         return {}
 
     # ------------------------------------------------ the offline simulator
-    @abstractmethod
-    def sim_responder(self) -> SimResponder: ...
+    def sim_responder(self) -> SimResponder | None:
+        """The offline simulated provider's answers for this game, or None: then only real models play it."""
+        return None
 
 
 @functools.cache

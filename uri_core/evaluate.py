@@ -68,7 +68,7 @@ class PolicyPlayer(Opponent):
 def load_player(domain: Domain, spec: str, **deps: Any) -> Opponent:
     """A built-in opponent by name (`deps` go to its factory: gateway=, passages=, embedder=, eps=) or a
     trained policy loaded from a path."""
-    factories = domain.opponents()
+    factories = {**domain.opponents(), **domain.players()}
     if spec in factories:
         return factories[spec](**deps)
     if Path(spec).exists():

@@ -166,43 +166,32 @@ PRESETS: dict[str, dict[str, Any]] = {
         "evaluate": {"games": 10},
     },
 }
-# Per-domain presets: `<domain>-<preset>` is used in place of `<preset>` for that domain (preset_for).
-# Football's matches are long (3000 steps, ~17 s each) and every rehearsal step costs ~5 LLM calls.
-_FOOTBALL_EVAL = {"override": True}  # appendix B.3's low-level control, on as in the paper
-PRESETS |= {
-    # The paper's scale: 7,500 trajectories x horizon 10 = 75,000 transitions, its ensemble (20 x 50 epochs) and
-    # CIQL (alpha 60, 20,000 steps), on both cores (torch_threads 2 halves the ensemble's 40 minutes). n_ret 40 for
-    # the demo's reason. The evaluation is cut to fit the hour (README, "Football"): 4 checkpoints x 6 matches at
-    # the paper's three levels, no LLM behaviour matches; benchmarks/football_eval.py plays the 20-match table.
-    "football-paper": {"rehearse": {"trajectories": 7500, "n_ret": 40},
-                       "introspect": {"torch_threads": 2, "checkpoint_interval": 5000},
-                       "evaluate": {"games": 6, "behaviour_games": 0,
-                                    "opponents": ["paper-easy", "paper-medium", "paper-hard"], "env": _FOOTBALL_EVAL}},
-    "football-demo": {
-        # 1,200 trajectories (12,000 transitions); rehearsal is most of the demo's time. n_ret 40 retrieves every
-        # piece the shipped book gives (30 policy): the embedding of a football state text is dominated by its
-        # 22 player lines (two states' texts have cosine 0.98 on average), so the top 15 were the same 15 pieces
-        # for every state and "go to the ball" was never among them; the pieces' own conditions decide instead
-        "rehearse": {"trajectories": 1200, "batch_size": 100, "n_ret": 40},
-        "introspect": {"n_ens": 5, "ens_epochs": 30, "steps": 2000, "checkpoint_interval": 500, "lr": 3e-4,
-                       "alpha": 5.0},
-        # short matches and no LLM behaviour games (each of their steps costs two LLM calls): the full
-        # 40-match table is benchmarks/football_eval.py's
-        "evaluate": {"games": 2, "best_k": 2, "behaviour_games": 0, "env": {**_FOOTBALL_EVAL, "max_steps": 300}},
-    },
-    "football-tiny": {
-        "understand": {"max_segments": 12, "max_rounds": 2},
-        "rehearse": {"trajectories": 8, "batch_size": 4, "n_ret": 5},
-        "introspect": {"n_ens": 2, "ens_epochs": 3, "steps": 200, "checkpoint_interval": 100, "hidden": 32,
-                       "ens_hidden": 32},
-        "evaluate": {"games": 1, "env": {**_FOOTBALL_EVAL, "max_steps": 100}},
-    },
-}
+# A game's own presets live in its package (Domain.presets()); `<game>-<preset>` names one (preset_for).
+
+
+def _game_presets(domain: str) -> dict[str, dict[str, Any]]:
+    from uri_core.domain import domain_names, load_domain  # games are found only when a preset names one
+
+    return load_domain(domain).presets() if domain in domain_names() else {}
 
 
 def preset_for(domain: str, preset: str) -> str:
-    """`<domain>-<preset>` where PRESETS has it (football-demo for football's demo), else `preset`."""
-    return f"{domain}-{preset}" if f"{domain}-{preset}" in PRESETS else preset
+    """`<domain>-<preset>` where the game has its own preset of that name (Domain.presets()), else `preset`."""
+    if preset.startswith(f"{domain}-"):
+        return preset
+    return f"{domain}-{preset}" if preset in _game_presets(domain) else preset
+
+
+def preset_settings(name: str) -> dict[str, Any]:
+    """The settings of a preset: the core's (PRESETS), or a game's own named `<game>-<preset>`."""
+    if name in PRESETS:
+        return PRESETS[name]
+    game, _, preset = name.partition("-")
+    own = _game_presets(game) if preset else {}
+    if preset not in own:
+        known = [*PRESETS, *(f"{game}-{p}" for p in own)]
+        raise ValueError(f"unknown preset {name!r}; choose one of {', '.join(known)}")
+    return own[preset]
 
 
 def _deep_merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
@@ -264,10 +253,7 @@ class Settings(BaseSettings):
     def _apply_preset(cls, data: Any) -> Any:
         if not isinstance(data, dict):
             return data
-        preset = data.get("preset", "paper")
-        if preset not in PRESETS:
-            raise ValueError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
-        return _deep_merge(PRESETS[preset], data)
+        return _deep_merge(preset_settings(data.get("preset", "paper")), data)
 
     @model_validator(mode="after")
     def _check_roles(self) -> Settings:

@@ -118,6 +118,13 @@ class FootballDomain(Domain):
             raise ValueError(f"football plays the built-in AI; opponent must be one of {list(LEVELS)}, got {opponent!r}")
         return GRFEnv(**kwargs)
 
+    def presets(self) -> dict[str, dict[str, Any]]:
+        from envs.football.presets import PRESETS
+        return PRESETS
+
+    def levels(self) -> list[str]:
+        return list(LEVELS)
+
     def opponents(self) -> dict[str, Any]:
         """The built-in AI's levels, which the evaluation flow plays the learned policy against."""
         return {level: (lambda level=level, **_: BuiltinAI(level)) for level in LEVELS}

@@ -27,6 +27,7 @@ class TicTacToeDomain(Domain):
     n_actions = 9
     state_dim = 28  # one-hot of each cell (empty, X, O) and 1.0 when X is to move
     reference_player = "minimax-noise"
+    terminal_side = "opponent"   # you play O against the trained policy
 
     @cached_property
     def sim_info(self) -> SimInfo:
@@ -149,6 +150,9 @@ class TicTacToeDomain(Domain):
                 raise ValueError(f"unknown opponent {opponent!r}; known: {', '.join(factories)}")
             opponent = factories[opponent](**kwargs)
         return TicTacToeEnv(opponent=opponent, **env_kwargs)
+
+    def exact_opponents(self) -> list[str]:
+        return ["random", "minimax", "minimax-noise"]
 
     def exact_outcome(self, player: Opponent, opponent: Opponent) -> tuple[float, float, float] | None:
         from envs.tictactoe.exact import exact_outcome

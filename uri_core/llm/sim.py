@@ -134,7 +134,10 @@ class SimEngine:
         if domain not in self._responders:
             from uri_core.domain import load_domain
             from uri_core.llm.sim_combined import WithCombinedRole
-            self._responders[domain] = WithCombinedRole(load_domain(domain).sim_responder())
+            responder = load_domain(domain).sim_responder()
+            if responder is None:
+                raise ValueError(f"{domain} has no simulated responder: run it with a real model (--model)")
+            self._responders[domain] = WithCombinedRole(responder)
         return self._responders[domain]
 
     def draw_fault(self) -> str | None:

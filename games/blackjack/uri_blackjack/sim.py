@@ -1,0 +1,230 @@
+"""The simulated LLM for Blackjack: a reader and an interpreter, and nothing more.
+
+Extraction reads the book with the reader (reading.py); every other role runs the pseudocode it is handed over
+the perception primitives (primitives.py). Of the game it knows only those primitives and the card mechanics
+its sim_info states: a hit adds one card drawn from an infinite deck (ace to king equally likely, a picture
+card worth ten, an ace worth one or eleven), a stick ends the player's drawing. When the hand ends, what the
+dealer does and what a hand is worth come from the knowledge alone:
+
+- a hit's card is drawn at random (the game's chance, which the mechanics fix); the hand ends on that card only
+  where a dynamics rule says so (`hand_over()`), else the player acts again, even over 21;
+- after a stick the dealer draws by the knowledge's `dealer_stands_at(n)`; with no such rule the model must
+  guess where she stops, anywhere from 12 to 26, and the guess is open (the full dynamics error rate);
+- the reward is the first rule's number, 0 where none applies (open: the full reward error rate).
+
+Every random choice draws from the request's `rng`.
+"""
+
+from __future__ import annotations
+
+import random
+from typing import Any
+
+from uri_blackjack import primitives as P
+from uri_blackjack.cards import CARDS, add_card
+from uri_blackjack.reading import BlackjackGrammar
+from uri_blackjack.state import HIT, STICK, make_state
+from uri_core.api import (
+    Effects,
+    Interpreter,
+    SimRequest,
+    SimSettings,
+    aggregate,
+    agreed,
+    all_values,
+    bind_composers,
+    choose,
+    compose,
+    describe,
+    error_chance,
+    expand,
+    extract,
+    first_value,
+    knowledge_codes,
+    reader,
+    runnable,
+)
+
+GRAMMAR = BlackjackGrammar()
+PARAMS = {"policy": ("state",), "dynamics": ("state", "action", "after"),
+          "reward": ("state", "action", "next_state")}
+RANKS = (*CARDS, 10, 10, 10)       # ace .. ten, jack, queen, king
+
+GLOSSARY: tuple[tuple[str, str], ...] = (
+    (r"not soft\((\w+)\)", "a hard hand"), (r"soft\((\w+)\)", "a soft hand"),
+    (r"dealer_card\((\w+)\) in \[([^\]]*)\]", r"the dealer shows one of \2 (1 is an ace)"),
+    (r"dealer_total\((\w+)\) > 21", "the dealer is bust"), (r"dealer_total\((\w+)\) <= 21", "the dealer is not bust"),
+    (r"dealer_total\((\w+)\) > 0", "the dealer has played"),
+    (r"score\((\w+)\) > dealer_score\((\w+)\)", "the player's total beats the dealer's"),
+    (r"score\((\w+)\) < dealer_score\((\w+)\)", "the dealer's total beats the player's"),
+    (r"score\((\w+)\) == dealer_score\((\w+)\)", "the totals are equal"),
+    (r"total\((\w+)\) > 21", "the player is bust"), (r"total\((\w+)\) <= 21", "the player is not bust"),
+    (r"total\((\w+)\)", "the player's total"), (r"not finished\((\w+)\)", "the hand goes on"),
+    (r"dealer_stands_at\((\d+)\)", r"the dealer draws until she has \1 or more"),
+    (r"hand_over\(\)", "the hand ends"), (r"avoid\((\w+)\)", r"never \1"), (r"\bHIT\b", "hit"),
+    (r"\bSTICK\b", "stand"),
+)
+
+
+def _state(request: SimRequest, tag: str = "state_json") -> dict[str, Any]:
+    raw = request.json(tag)
+    if not isinstance(raw, dict) or not all(k in raw for k in ("player_sum", "usable_ace", "dealer_card")):
+        raise ValueError(f"the {request.role} prompt has no valid <{tag}> section (player_sum, usable_ace, "
+                         "dealer_card)")
+    return make_state(raw["player_sum"], raw["usable_ace"], raw["dealer_card"], raw.get("dealer_total", 0) or 0,
+                      bool(raw.get("done", False)))
+
+
+def _action(request: SimRequest) -> int:
+    import re
+    found = re.search(r"-?\d+", request.sections.get("action", ""))
+    if found is None:
+        raise ValueError(f"the {request.role} prompt has no <action> section")
+    return int(found.group())
+
+
+def interpreter(effects: Effects) -> Interpreter:
+    table = bind_composers(P.table())
+    table.update(avoid=effects.avoid)
+    return Interpreter(table)
+
+
+def policy_move(codes: list[str], state: dict[str, Any], legal: list[int], rng: random.Random) -> tuple[int, str]:
+    """The move the knowledge gives (the first allowed proposal no rule avoids), else a uniform move among the
+    legal ones it does not avoid; and a sentence saying which."""
+    effects = Effects()
+    rules = expand(runnable(codes, interpreter(effects), "policy"), (state,), "policy")
+    move = choose(rules, (state,), effects, allowed=lambda v: v in legal and not isinstance(v, bool))
+    if move is not None:
+        return move, f"The knowledge says {'hit' if move == HIT else 'stand'}."
+    free = [m for m in legal if m not in effects.avoided] or list(legal)
+    return rng.choice(free), "No rule of the knowledge covers this hand; either move."
+
+
+def _dealer_plays(up: int, stands: int, rng: random.Random) -> int:
+    total, soft = add_card(0, False, up)
+    while total < stands:
+        total, soft = add_card(total, soft, rng.choice(RANKS))
+    return total
+
+
+def _slip(state: dict[str, Any], answer: dict[str, Any], rng: random.Random) -> dict[str, Any]:
+    """A model's slip in imagining the next state: the card or the dealer's total miscounted by one, or the ace
+    counted the wrong way."""
+    nxt = dict(answer["next_state"])
+    if nxt["dealer_total"]:
+        nxt["dealer_total"] = max(17, min(26, nxt["dealer_total"] + rng.choice((-1, 1))))
+    elif nxt["usable_ace"] or state["usable_ace"]:
+        nxt["player_sum"] += -10 if nxt["usable_ace"] else 10
+        nxt["usable_ace"] = not nxt["usable_ace"]
+    else:
+        nxt["player_sum"] = max(2, min(31, nxt["player_sum"] + rng.choice((-1, 1))))
+    return {**answer, "next_state": nxt, "thought": answer["thought"] + " (as I count it)"}
+
+
+class BlackjackResponder:
+    grammar = GRAMMAR
+
+    def respond(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
+        handler = getattr(self, f"_{request.role}", None)
+        if handler is None:
+            raise ValueError(f"the blackjack simulator has no answer for role {request.role!r}")
+        return handler(request, rng, sim)
+
+    # ------------------------------------------------------------------ understanding
+    def _extract(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
+        return extract(request.sections, GRAMMAR, params=PARAMS)
+
+    def _aggregate(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
+        return aggregate(request.sections.get("knowledge_type", "").strip() or "policy", request.json("pieces", []))
+
+    def _scope(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
+        scopes = []
+        for pos, piece in enumerate(request.json("pieces", [])):
+            said = describe(str(piece.get("code", "")), GLOSSARY) or f"where '{piece.get('title', 'this')}' applies"
+            scopes.append({"index": int(piece.get("index", pos)), "description": said,
+                           "fields": ["player_sum: any", "usable_ace: any", "dealer_card: any"]})
+        return {"scopes": scopes}
+
+    # ------------------------------------------------------------------ rehearsing
+    def _instantiate(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
+        kind = request.sections.get("knowledge_type", "policy").strip() or "policy"
+        codes = knowledge_codes(request.sections.get("knowledge", "[]"))
+        code = compose(kind, codes, "" if codes else "no tutorial knowledge was retrieved", params=PARAMS[kind])
+        return {"thought": f"The {len(codes)} retrieved piece(s) in their order, ranked where they say so.",
+                "code": code}
+
+    def _policy(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
+        state = _state(request)
+        legal = request.json("legal_actions") or [STICK, HIT]
+        if request.attempt == 0 and rng.random() < sim.illegal_action_rate:
+            return {"thought": "Doubling down.", "action": 2, "sim_fault": "action"}
+        if rng.random() < sim.policy_random_rate:
+            return {"thought": "Following a hunch.", "action": rng.choice(legal), "sim_fault": "action"}
+        move, why = policy_move(knowledge_codes(request.sections.get("knowledge", "")), state, legal, rng)
+        return {"thought": why, "action": move}
+
+    def _agent(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
+        """LLM-as-agent: its prompt alone, so either move; LLM-RAG: the passages retrieved for the hand, read
+        at decision time."""
+        state = _state(request)
+        legal = request.json("legal_actions") or [STICK, HIT]
+        codes: list[str] = []
+        for item in request.json("knowledge", None) or []:
+            if isinstance(item, dict) and "text" in item:
+                reading = reader.read(str(item["text"]), GRAMMAR)
+                codes += [code for _, code in reader.pieces(reading, "policy", params="state")]
+        move, why = policy_move(codes, state, legal, rng)
+        return {"thought": why, "action": move}
+
+    def _dynamics(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
+        state = _state(request)
+        action = _action(request)
+        if action not in (STICK, HIT):
+            raise ValueError(f"dynamics was asked about an illegal action {action}")
+        effects = Effects()
+        rules = expand(runnable(knowledge_codes(request.sections.get("knowledge", "")), interpreter(effects),
+                                "dynamics"), (state, action, state), "dynamics")
+        if action == HIT:
+            card = rng.choice(RANKS)
+            total, soft = add_card(state["player_sum"], state["usable_ace"], card)
+            after = make_state(total, soft, state["dealer_card"])
+            ends = first_value(rules, (state, action, after), accept=lambda v: isinstance(v, P.HandOver))
+            answer = {"thought": f"I draw a card worth {card}: {'soft' if soft else 'hard'} {total}"
+                                 + ("; the hand is over." if ends else "."),
+                      "next_state": {**after, "done": ends is not None}, "terminal": ends is not None}
+            covered = True   # the card is the game's chance; the mechanics say how it counts
+        else:
+            rule = first_value(rules, (state, action, state), accept=lambda v: isinstance(v, P.DealerRule))
+            if rule is not None:
+                final = _dealer_plays(state["dealer_card"], rule.stands, rng)
+                how = f"she draws until she has {rule.stands} or more"
+            else:
+                final = rng.randint(12, 26)
+                how = "the knowledge does not say how she plays, so I guess where she stops"
+            answer = {"thought": f"You stand; the dealer plays: {how}, ending on {final}.",
+                      "next_state": {**state, "dealer_total": final, "done": True}, "terminal": True}
+            covered = rule is not None
+        if rng.random() < error_chance(sim.dynamics_error_rate, covered, sim):
+            return {**_slip(state, answer, rng), "sim_fault": "state"}
+        return answer
+
+    def _reward(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
+        state = _state(request)
+        action = _action(request)
+        try:
+            nxt = _state(request, "next_state_json")
+        except ValueError:
+            nxt = state
+        effects = Effects()
+        rules = expand(runnable(knowledge_codes(request.sections.get("knowledge", "")), interpreter(effects),
+                                "reward"), (state, action, nxt), "reward")
+        given = all_values(rules, (state, action, nxt),
+                           accept=lambda v: isinstance(v, int | float) and not isinstance(v, bool))
+        covered = agreed(given)
+        value = given[0][1] if given else 0
+        if rng.random() < error_chance(sim.reward_error_rate, covered, sim):
+            wrong = rng.choice([v for v in (-1, 0, 1) if v != value])
+            return {"thought": f"I misjudge the hand: {wrong}.", "reward": wrong, "sim_fault": "reward"}
+        why = "the reward knowledge gives" if covered else "no reward rule applies, so"
+        return {"thought": f"{why} {value}.", "reward": value}
