@@ -13,12 +13,15 @@ export HF_HUB_OFFLINE := 1
 
 setup: $(STAMP)
 
-# Idempotent: reruns only when the pins or the package metadata change.
-$(STAMP): pyproject.toml constraints.txt
+# Idempotent: reruns only when the pins or the package metadata change. The games under games/ are
+# packages of their own, registered through the uri.domains entry point, installed editable beside uri.
+GAMES := $(wildcard games/*/pyproject.toml)
+$(STAMP): pyproject.toml constraints.txt $(GAMES)
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(PIP) install -q --upgrade pip wheel
 	$(PIP) install -q -c constraints.txt torch
 	$(PIP) install -q -c constraints.txt -e '.[dev]'
+	for game in $(dir $(GAMES)); do $(PIP) install -q -c constraints.txt --no-deps -e $$game || exit 1; done
 	touch $(STAMP)
 
 # The local llama.cpp model. The wheel is built portably once per machine and kept in
@@ -62,7 +65,7 @@ test-fast: setup
 	$(BIN)/python -m pytest -q -m "not slow"
 
 lint: setup
-	$(BIN)/ruff check uri_core envs flows tests benchmarks
+	$(BIN)/ruff check uri_core envs flows tests benchmarks games
 
 # Every benchmark but the football table, which plays 360 full matches (about three hours on two cores).
 bench: setup setup-football

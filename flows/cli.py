@@ -145,7 +145,8 @@ DOCTOR_PACKAGES = ("torch", "prefect", "d3rlpy", "litellm", "lancedb", "pyarrow"
 
 
 @app.command()
-def doctor(domain: str = typer.Option("tictactoe", help="the domain whose sim/<domain> model the roles use"),
+def doctor(domain: str | None = typer.Option(None, help="the game whose sim/<game> model the roles use (default: "
+                                                        "the first installed game, by name)"),
            embedding: bool = typer.Option(True, help="also embed one text with the embedding model"),
            as_json: bool = typer.Option(False, "--json", help="print one JSON object")) -> None:
     """Installed versions, the workspace, and whether each role's model answers (one tiny call each)."""
@@ -162,6 +163,7 @@ def doctor(domain: str = typer.Option("tictactoe", help="the domain whose sim/<d
         except PackageNotFoundError:
             versions[name] = "not installed"
     settings = load_settings()
+    domain = domain or _first_game()
     # a doctor answers quickly: one retry, no re-ask
     gateway = Gateway(settings.model_copy(update={"max_retries": 1, "max_reasks": 0}), domain)
     roles = gateway.gather(gateway.aping(role) for role in ROLES)
@@ -172,6 +174,15 @@ def doctor(domain: str = typer.Option("tictactoe", help="the domain whose sim/<d
     emit(report, as_json, "uri doctor")
     if not all(r["answers"] for r in roles):
         raise typer.Exit(1)
+
+
+def _first_game() -> str:
+    from uri_core.domain import domain_names
+
+    names = domain_names()
+    if not names:
+        fail("no game is installed (none registered under the uri.domains entry point)")
+    return names[0]
 
 
 def _ping_embedding(settings: Any) -> dict[str, Any]:
@@ -192,7 +203,8 @@ def _ping_embedding(settings: Any) -> dict[str, Any]:
 @app.command("sim-server")
 def sim_server(host: str = typer.Option("127.0.0.1", help="a loopback address"),
                port: int = typer.Option(8765, min=1, max=65535),
-               domain: str = typer.Option("tictactoe", help="the game whose simulated answers it serves"),
+               domain: str | None = typer.Option(None, help="the game whose simulated answers it serves (default: "
+                                                 "the first installed game, by name)"),
                api_key: str | None = typer.Option(None, envvar="URI_SIM_SERVER_API_KEY", show_default=False,
                                                   help="require this bearer token (401 otherwise)")) -> None:
     """The simulated provider as an OpenAI-compatible endpoint: point any client at http://HOST:PORT/v1.
@@ -207,6 +219,7 @@ def sim_server(host: str = typer.Option("127.0.0.1", help="a loopback address"),
     except ValueError as err:
         fail(str(err))
     settings = load_settings()
+    domain = domain or _first_game()
     server = SimServer(SimApp(SimEngine(settings.sim, settings.seed), domain, api_key), host, port, log_level="info")
     console.print(f"sim-server for {domain!r} on {server.url} (model openai/sim-{domain}, api_base {server.url})")
     server.serve()

@@ -232,7 +232,7 @@ def ablate(domain: str = DOMAIN, preset: str = PRESET, model: str = MODEL, works
          title="book ablations" if books else "ablations")
 
 
-def play(domain: str = typer.Argument("tictactoe"), policy: str = typer.Option(None, "--policy",
+def play(domain: str = DOMAIN, policy: str = typer.Option(None, "--policy",
          help="a trained policy file (default: the last checkpoint of the workspace)"),
          preset: str = PRESET, workspace: str = WORKSPACE, book: str = BOOK) -> None:
     """Play a game in the terminal beside a trained policy (Tic-Tac-Toe: you play O against it)."""

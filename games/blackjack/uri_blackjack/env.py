@@ -14,10 +14,11 @@ ENV_ID = "Blackjack-v1"
 
 
 class BlackjackStateEnv(gymnasium.Wrapper):
-    """Blackjack-v1 (natural=False, sab=False: a win pays 1, a push 0, a loss -1)."""
+    """Blackjack-v1 as gymnasium registers it (sab=True, natural=False: a win pays 1, a push 0, a loss -1, and a
+    natural beats every dealer hand but a natural)."""
 
     def __init__(self, **kwargs: Any) -> None:
-        super().__init__(gymnasium.make(ENV_ID, natural=False, sab=False, **kwargs))
+        super().__init__(gymnasium.make(ENV_ID, **kwargs))
 
     def _state(self, obs: tuple, done: bool, stuck: bool) -> dict[str, Any]:
         total, up, soft = obs

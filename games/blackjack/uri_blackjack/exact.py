@@ -4,7 +4,9 @@ the infinite deck, and the optimal hit/stick policy.
 A hand's future depends only on (total, soft, dealer's up card), so the value of a player whose move
 distribution is known is a recursion over those states: sticking compares the total with the dealer's final
 total (cards.dealer_finals), hitting averages over the next card. Totals only grow (a soft hand turning
-hard loses ten but has drawn more), so the recursion ends.
+hard loses ten but has drawn more), so the recursion ends. Blackjack-v1 is registered with sab=True (Sutton
+and Barto's rule): a natural (an ace and a ten-card dealt) that sticks wins unless the dealer's two cards are
+a natural too; a first deal of soft 21 is always a natural, and no later soft 21 is.
 """
 
 from __future__ import annotations
@@ -29,6 +31,12 @@ def stick_outcome(total: int, up_card: int, stands: int = DEALER_STANDS) -> Outc
         else:
             loss += p
     return win, push, loss
+
+
+def natural_outcome(up_card: int) -> Outcome:
+    """A natural that sticks: a push against a dealer's natural (her hole card completes one), else a win."""
+    push = P_CARD[10] if up_card == 1 else P_CARD[1] if up_card == 10 else 0.0
+    return 1.0 - push, push, 0.0
 
 
 def deals() -> list[tuple[float, int, bool, int]]:
@@ -73,8 +81,16 @@ def outcome(policy: Policy) -> Outcome | None:
             parts.append((p, (0.0, 0.0, 1.0) if t > 21 else value(t, s, up)))
         return _mix(parts)
 
+    def first(total: int, soft: bool, up: int) -> Outcome:
+        if (total, soft) != (21, True):
+            return value(total, soft, up)
+        dist = policy(make_state(total, soft, up))
+        if dist is None:
+            raise Unknown
+        return _mix([(dist.get(STICK, 0.0), natural_outcome(up)), (dist.get(HIT, 0.0), hit_outcome(total, soft, up))])
+
     try:
-        return _mix([(p, value(t, s, u)) for p, t, s, u in deals()])
+        return _mix([(p, first(t, s, u)) for p, t, s, u in deals()])
     except Unknown:
         return None
 
@@ -91,4 +107,5 @@ def best(total: int, soft: bool, up: int) -> tuple[float, int]:
 
 
 def optimal_action(total: int, soft: bool, up: int) -> int:
+    """The best move of a state; sticking on soft 21, the best move of any soft 21, is also a natural's."""
     return best(total, soft, up)[1]
