@@ -42,7 +42,7 @@ class BlackjackDomain(Domain):
     n_actions = 2
     state_dim = S.DIM
     baselines = ("optimal", "dealer-mimic", "random", "llm-agent", "llm-rag")
-    terminal_play = True
+    terminal_side = "player"   # you play the hand; the trained policy's move is shown beside yours
 
     @cached_property
     def sim_info(self) -> SimInfo:
