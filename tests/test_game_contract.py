@@ -151,3 +151,15 @@ def test_a_game_without_a_terminal_side_is_refused() -> None:
     assert names, "football has no terminal side"
     with pytest.raises(ValueError, match="cannot be played in the terminal"):
         play_terminal(names[0], "random")
+
+
+def test_the_blackjack_package_imports_only_the_public_api() -> None:
+    folder = ROOT / "games" / "blackjack" / "uri_blackjack"
+    imported = set()
+    for path in folder.glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and node.module:
+                imported.add(node.module)
+            elif isinstance(node, ast.Import):
+                imported.update(alias.name for alias in node.names)
+    assert {m for m in imported if m.split(".")[0] == "uri_core"} == {"uri_core.api"}

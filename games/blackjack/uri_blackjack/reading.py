@@ -141,8 +141,6 @@ def _groups(tokens: list[Token]) -> list[tuple[str, list[int], int]]:
                     break
                 nxt, j = found
                 values.append(nxt)
-        if bound == "TO" and out and out[-1][0] == context:
-            pass  # "until her total is 17 or more": the bound after "until" is the number itself
         out.append((context or "hand", values, i))
         i = j
     return out

@@ -18,6 +18,7 @@ Every random choice draws from the request's `rng`.
 from __future__ import annotations
 
 import random
+import re
 from typing import Any
 
 from uri_blackjack import primitives as P
@@ -76,7 +77,6 @@ def _state(request: SimRequest, tag: str = "state_json") -> dict[str, Any]:
 
 
 def _action(request: SimRequest) -> int:
-    import re
     found = re.search(r"-?\d+", request.sections.get("action", ""))
     if found is None:
         raise ValueError(f"the {request.role} prompt has no <action> section")
