@@ -13,12 +13,15 @@ export HF_HUB_OFFLINE := 1
 
 setup: $(STAMP)
 
-# Idempotent: reruns only when the pins or the package metadata change.
-$(STAMP): pyproject.toml constraints.txt
+# Idempotent: reruns only when the pins or the package metadata change. The games under games/ are
+# packages of their own, registered through the uri.domains entry point, installed editable beside uri.
+GAMES := $(wildcard games/*/pyproject.toml)
+$(STAMP): pyproject.toml constraints.txt $(GAMES)
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(PIP) install -q --upgrade pip wheel
 	$(PIP) install -q -c constraints.txt torch
 	$(PIP) install -q -c constraints.txt -e '.[dev]'
+	for game in $(dir $(GAMES)); do $(PIP) install -q -c constraints.txt --no-deps -e $$game || exit 1; done
 	touch $(STAMP)
 
 # The local llama.cpp model. The wheel is built portably once per machine and kept in
@@ -62,7 +65,7 @@ test-fast: setup
 	$(BIN)/python -m pytest -q -m "not slow"
 
 lint: setup
-	$(BIN)/ruff check uri_core envs flows tests benchmarks docs
+	$(BIN)/ruff check uri_core envs flows tests benchmarks games docs
 
 # The MkDocs site: the results pages regenerated from benchmarks/results/, then a strict build into site/.
 # docs-check (part of make test) regenerates nothing: it fails while a results page is out of date.

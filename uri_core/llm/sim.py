@@ -135,7 +135,10 @@ class SimEngine:
             from uri_core.domain import load_domain
             from uri_core.llm.sim_combined import WithCombinedRole
             game = load_domain(domain)
-            self._responders[domain] = WithCombinedRole(game.sim_responder(), game)
+            responder = game.sim_responder()
+            if responder is None:
+                raise ValueError(f"{domain} has no simulated responder: run it with a real model (--model)")
+            self._responders[domain] = WithCombinedRole(responder, game)
         return self._responders[domain]
 
     def draw_fault(self) -> str | None:
