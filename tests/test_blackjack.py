@@ -16,7 +16,7 @@ require_installed(("uri_blackjack",), "the Blackjack game package", "setup")
 from uri_blackjack import BlackjackDomain  # noqa: E402
 from uri_blackjack.exact import optimal_action, outcome  # noqa: E402
 from uri_blackjack.sim import GRAMMAR, BlackjackResponder, policy_move  # noqa: E402
-from uri_blackjack.state import HIT, STICK, make_state  # noqa: E402
+from uri_blackjack.state import HIT, STICK, make_state, state_text  # noqa: E402
 
 from uri_core.domain import InvalidState, Opponent, load_domain  # noqa: E402
 from uri_core.evaluate import exact_match, load_player, play_match  # noqa: E402
@@ -132,10 +132,10 @@ def _knowledge(text: str, kind: str) -> list[dict[str, str]]:
 def test_the_dealer_plays_as_the_book_says_and_guesses_without_it() -> None:
     state = make_state(15, False, 6)
     rule = _knowledge("She must keep drawing until her total is 17 or more.", "dynamics")
-    played = _ask("dynamics", state_json=state, action="0", knowledge=rule)
+    played = _ask("dynamics", observation=state_text(state), action="0", knowledge=rule)
     assert played["next_state"]["dealer_total"] >= 17 and played["terminal"]
     guessed = {BlackjackResponder().respond(SimRequest(role="dynamics", sections={
-        "state_json": '{"player_sum": 15, "usable_ace": false, "dealer_card": 6}', "action": "0",
+        "observation": state_text(make_state(15, False, 6)), "action": "0",
         "knowledge": "[]"}), random.Random(seed), QUIET)["next_state"]["dealer_total"] for seed in range(40)}
     assert min(guessed) < 17  # no rule: the model does not know where she stops
 
@@ -148,7 +148,8 @@ def test_the_reward_is_what_the_book_says_a_hand_is_worth() -> None:
     start = make_state(15, False, 6)
 
     def worth(nxt: dict[str, Any], action: int = STICK) -> float:
-        return _ask("reward", state_json=start, action=str(action), next_state_json=nxt, knowledge=pieces)["reward"]
+        return _ask("reward", observation=state_text(start), action=str(action), next_observation=state_text(nxt),
+                    knowledge=pieces)["reward"]
 
     assert worth(make_state(25, False, 6, done=True), HIT) == -1
     assert worth(make_state(18, False, 6), HIT) == 0

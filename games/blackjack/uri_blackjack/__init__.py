@@ -60,6 +60,12 @@ class BlackjackDomain(Domain):
     def state_text(self, state: dict[str, Any]) -> str:
         return S.state_text(self._parse(state))
 
+    def state_from_text(self, text: str) -> dict[str, Any]:
+        try:
+            return S.state_from_text(text)
+        except ValueError as err:
+            raise InvalidState(f"observation: {err}") from err
+
     def action_text(self, action: int) -> str:
         return S.ACTIONS.get(int(action), str(action))
 

@@ -24,7 +24,7 @@ from typing import Any
 from uri_blackjack import primitives as P
 from uri_blackjack.cards import CARDS, add_card
 from uri_blackjack.reading import BlackjackGrammar
-from uri_blackjack.state import HIT, STICK, make_state
+from uri_blackjack.state import HIT, STICK, make_state, state_from_text
 from uri_core.api import (
     Effects,
     Interpreter,
@@ -67,13 +67,12 @@ GLOSSARY: tuple[tuple[str, str], ...] = (
 )
 
 
-def _state(request: SimRequest, tag: str = "state_json") -> dict[str, Any]:
-    raw = request.json(tag)
-    if not isinstance(raw, dict) or not all(k in raw for k in ("player_sum", "usable_ace", "dealer_card")):
-        raise ValueError(f"the {request.role} prompt has no valid <{tag}> section (player_sum, usable_ace, "
-                         "dealer_card)")
-    return make_state(raw["player_sum"], raw["usable_ace"], raw["dealer_card"], raw.get("dealer_total", 0) or 0,
-                      bool(raw.get("done", False)))
+def _state(request: SimRequest, tag: str = "observation") -> dict[str, Any]:
+    """The state of the observation text in section <tag> (state.state_from_text)."""
+    try:
+        return state_from_text(request.sections.get(tag, ""))
+    except ValueError as err:
+        raise ValueError(f"the {request.role} prompt has no valid <{tag}> section: {err}") from err
 
 
 def _action(request: SimRequest) -> int:
@@ -213,7 +212,7 @@ class BlackjackResponder:
         state = _state(request)
         action = _action(request)
         try:
-            nxt = _state(request, "next_state_json")
+            nxt = _state(request, "next_observation")
         except ValueError:
             nxt = state
         effects = Effects()

@@ -7,6 +7,7 @@ The first three are gymnasium's observation; the last two say how the hand ended
 
 from __future__ import annotations
 
+import re
 from typing import Any
 
 import numpy as np
@@ -81,3 +82,20 @@ def state_text(state: dict[str, Any]) -> str:
         lines.append("You are bust.")
     lines.append("The hand is over." if s["done"] else "You are to act: 0 stick, 1 hit.")
     return "\n".join(lines)
+
+
+_HAND = re.compile(r"^Your hand: (?:soft|hard) \d+ \(player_sum (\d+), usable_ace (true|false)\)$", re.MULTILINE)
+_DEALER = re.compile(r"^Dealer's up card: .*\(dealer_card (\d+);", re.MULTILINE)
+_FINAL = re.compile(r"^Dealer's final total: (\d+)", re.MULTILINE)
+
+
+def state_from_text(text: str) -> dict[str, Any]:
+    """The state state_text wrote, read back from its lines; ValueError naming the line that is missing or wrong."""
+    hand, dealer = _HAND.search(text), _DEALER.search(text)
+    if hand is None:
+        raise ValueError("the observation text lacks its 'Your hand: ... (player_sum N, usable_ace true|false)' line")
+    if dealer is None:
+        raise ValueError("the observation text lacks its \"Dealer's up card: ... (dealer_card N; ...)\" line")
+    final = _FINAL.search(text)
+    return parse_state({"player_sum": int(hand[1]), "usable_ace": hand[2] == "true", "dealer_card": int(dealer[1]),
+                        "dealer_total": int(final[1]) if final else 0, "done": "The hand is over." in text})
