@@ -27,7 +27,7 @@ class TerminalPlayer(Opponent):
     def act(self, state: dict[str, Any], rng: np.random.Generator) -> int:
         legal = self.domain.legal_actions(state)
         self.console.print(self.domain.state_text(state))
-        moves = ", ".join(f"{a} {self.domain.action_text(a)}" for a in legal)
+        moves = ", ".join(self.domain.action_text(a) for a in legal)
         while True:
             answer = self.console.input(f"your move ({moves}): ").strip()
             if answer.lstrip("-").isdigit() and int(answer) in legal:

@@ -58,6 +58,16 @@ def test_a_games_states_are_what_its_checks_and_network_read(name: str) -> None:
         for action in legal:
             game.check_action(state, action)
         assert isinstance(game.state_text(state), str) and game.state_text(state)
+        assert np.array_equal(game.state_vector(game.state_from_text(game.state_text(state))), vec)
+
+
+@pytest.mark.parametrize("name", GAMES)
+def test_an_action_is_shown_as_its_index_first(name: str) -> None:
+    """The prompts and `uri play` show an action as Domain.action_text; the simulated provider and a model's
+    answer read its index, so the text starts with it."""
+    game = load_domain(name)
+    for action in range(game.n_actions):
+        assert game.action_text(action).split()[0] == str(action)
 
 
 @pytest.mark.parametrize("name", GAMES)

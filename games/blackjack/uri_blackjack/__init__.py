@@ -67,7 +67,8 @@ class BlackjackDomain(Domain):
             raise InvalidState(f"observation: {err}") from err
 
     def action_text(self, action: int) -> str:
-        return S.ACTIONS.get(int(action), str(action))
+        meaning = S.ACTIONS.get(int(action))
+        return f"{action} ({meaning})" if meaning else str(action)
 
     # ------------------------------------------------------------------ the imaginary MDP
     def initial_states(self, n: int, seed: int) -> list[dict[str, Any]]:
