@@ -9,7 +9,8 @@ export PREFECT_SERVER_ANALYTICS_ENABLED := false
 export LITELLM_LOCAL_MODEL_COST_MAP := True
 export HF_HUB_OFFLINE := 1
 
-.PHONY: setup setup-local setup-football demo test test-fast lint bench bench-football ui clean
+.PHONY: setup setup-local setup-football setup-postgres demo test test-fast lint bench bench-football ui \
+	postgres postgres-stop ui-postgres clean
 
 setup: $(STAMP)
 
@@ -52,10 +53,15 @@ $(FOOTBALL_STAMP): $(STAMP) envs/football/setup_grf.sh
 	bash envs/football/setup_grf.sh $(BIN)/python
 	touch $(FOOTBALL_STAMP)
 
+# Debian's PostgreSQL server binaries (initdb, pg_ctl): the tests start their own server on loopback.
+setup-postgres:
+	ls /usr/lib/postgresql/*/bin/initdb >/dev/null 2>&1 || command -v initdb >/dev/null || \
+		(apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends postgresql)
+
 demo: setup
 	$(BIN)/uri run tictactoe --preset demo
 
-test: setup setup-local setup-football
+test: setup setup-local setup-football setup-postgres
 	$(BIN)/python -m pytest -q
 
 test-fast: setup
@@ -72,8 +78,25 @@ bench: setup setup-football
 bench-football: setup setup-football
 	mkdir -p runs && $(BIN)/python benchmarks/football_eval.py --out runs/football-eval-$$(date +%Y%m%d-%H%M%S).jsonl
 
+# The Prefect UI on its SQLite database, or on the PostgreSQL database PREFECT_API_DATABASE_CONNECTION_URL
+# names (postgresql+asyncpg://user@host:5432/prefect), the form a team runs: see deployments/README.md.
 ui: setup
 	$(BIN)/prefect server start --host 127.0.0.1 --port 4200
+
+# A PostgreSQL server of this machine's own in runs/postgres (loopback, port PG_PORT), with the databases
+# `uri` (the shared LLM cache: URI_LLM_CACHE=postgresql://uri@127.0.0.1:$(PG_PORT)/uri) and `prefect`.
+PG_PORT ?= 5433
+PG_DATA ?= runs/postgres
+postgres: setup setup-postgres
+	$(BIN)/python -m uri_core.postgres_server start $(PG_DATA) --port $(PG_PORT) --database prefect
+
+postgres-stop:
+	$(BIN)/python -m uri_core.postgres_server stop $(PG_DATA)
+
+# The Prefect UI on that server's `prefect` database.
+ui-postgres: postgres
+	PREFECT_API_DATABASE_CONNECTION_URL=postgresql+asyncpg://uri@127.0.0.1:$(PG_PORT)/prefect \
+		$(BIN)/prefect server start --host 127.0.0.1 --port 4200
 
 clean:
 	rm -rf runs .pytest_cache

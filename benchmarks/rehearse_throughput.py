@@ -54,7 +54,7 @@ ROLES = ("instantiate", "policy", "dynamics", "reward")
 def understand_and_scope(settings: Settings, domain_name: str) -> None:
     """The knowledge and scopes a rehearsal reads, built with the stages' own functions (no Prefect)."""
     domain = load_domain(domain_name)
-    cache = ResponseCache(settings.llm_cache_path)
+    cache = ResponseCache(settings.llm_cache_location)
     gateway = Gateway(settings, domain_name, cache)
     embedder, store = Embedder(cache=cache), Store(settings.workspace)
     cfg = settings.understand

@@ -57,7 +57,7 @@ def _run_variants(domain: str, preset: str, model: str | None, workspace: str | 
     for name, (variant_book, overrides) in variants.items():
         own = variant_book is not None or overrides
         ws = base.workspace / "ablations" / _slug(name) if own else base.workspace
-        merged = {**overrides, "llm_cache": str(base.llm_cache_path)}
+        merged = {**overrides, "llm_cache": base.llm_cache_location}
         settings = settings_for(domain, preset, model, str(ws), merged)
         summary = pipeline_flow.with_options(task_runner=task_runner(settings))(domain, preset, model, str(ws),
                                                                                 variant_book or book, merged)

@@ -59,7 +59,7 @@ def _runtime(domain_name: str, settings_json: str) -> Runtime:
     settings = Settings.model_validate_json(settings_json)
     ws = settings.workspace
     store = Store(ws)
-    cache = ResponseCache(settings.llm_cache_path)
+    cache = ResponseCache(settings.llm_cache_location)
     gateway = Gateway(settings, domain_name, cache)
     embedder = Embedder(settings.embedding_model, cache=cache, api_base=settings.api_base)
     return Runtime(load_domain(domain_name), settings, gateway, store, embedder)

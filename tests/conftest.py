@@ -162,3 +162,40 @@ def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     done = subprocess.run([str(uri), "run", "tictactoe", "--preset", "tiny", "--workspace",
                            str(workspace), "--json"], cwd=root, env=env, capture_output=True, text=True, timeout=900)
     return {"workspace": workspace, "returncode": done.returncode, "stdout": done.stdout, "stderr": done.stderr}
+
+
+@pytest.fixture(scope="session")
+def postgres() -> Any:
+    """A PostgreSQL server for the session (Debian's binaries, a temporary data directory, loopback, a free
+    port), stopped at the end; yields its URL. Skips where PostgreSQL is not installed, except under CI."""
+    import shutil
+    import tempfile
+
+    from uri_core import postgres_server
+    from uri_core.llm.sim_server import free_port
+
+    try:
+        postgres_server.bindir()
+        import psycopg  # noqa: F401
+    except (FileNotFoundError, ImportError) as err:
+        if os.environ.get("CI", "").lower() in ("1", "true"):
+            raise RuntimeError(f"PostgreSQL for the tests is missing ({err}): run `make setup-postgres`") from err
+        pytest.skip(f"PostgreSQL is missing ({err}): make setup-postgres")
+    data = Path(tempfile.mkdtemp(prefix="uri-pg-"))  # not under pytest's root-only folders: the server's user reads it
+    try:
+        with postgres_server.running(data, free_port(), fsync=False) as url:
+            yield url
+    finally:
+        shutil.rmtree(data, ignore_errors=True)
+
+
+@pytest.fixture
+def pg_database(postgres: str, request: pytest.FixtureRequest) -> str:
+    """A fresh database on the session's PostgreSQL server, for one test; its URL."""
+    import re
+    import uuid
+
+    from uri_core.postgres_server import create_database
+
+    name = re.sub(r"\W", "_", request.node.name.lower())[:40] + "_" + uuid.uuid4().hex[:8]
+    return create_database(postgres, name)

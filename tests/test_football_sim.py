@@ -439,7 +439,7 @@ def test_rollouts_without_the_book_retrieve_nothing_and_imagine_other_data(clean
         home = tmp_path / f"ws-{use_knowledge}"
         settings = Settings(home=home, sim=STRICT, backoff_base_s=0.01,
                             rehearse=RehearseSettings(horizon=4, n_ret=15, use_knowledge=use_knowledge))
-        cache = ResponseCache(settings.llm_cache_path)
+        cache = ResponseCache(settings.llm_cache_location)
         gateway, embedder, store = Gateway(settings, "football", cache), Embedder(cache=cache), Store(home)
         for kind in KINDS:
             pieces = [Knowledge(id=f"{kind}-{i}", kind=kind, round=0, title=p["title"], code=p["code"],

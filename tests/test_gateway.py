@@ -291,7 +291,7 @@ def test_a_failed_batch_has_its_usage_on_disk_when_it_ends(make_gateway):
     with pytest.raises(RuntimeError, match="died after its calls"):
         gw.run(two_calls_then_crash())
     # a fresh reader (another process, or the rerun) sees what the crashed batch spent
-    reader = ResponseCache(gw.cache.path)
+    reader = ResponseCache(gw.cache.location)
     rows = [r for r in reader.usage_rows() if r["stage"] == "batch"]
     assert [(r["calls"], r["valid_first"]) for r in rows] == [(2, 2)]
     assert reader.count() == 2  # and its answers (written in one transaction with the counts)

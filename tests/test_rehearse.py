@@ -68,7 +68,7 @@ def workspace(clean_env: Path, tmp_path: Path) -> Path:
 def make(workspace: Path, sim: SimSettings = EXACT, scoped: bool = True, **over: Any) -> Rehearsal:
     """A rehearsal on a store holding the rules above, their scopes (from the simulated scope LLM) and vectors."""
     settings = Settings(home=workspace, sim=sim, backoff_base_s=0.01, **over)
-    cache = ResponseCache(settings.llm_cache_path)
+    cache = ResponseCache(settings.llm_cache_location)
     gateway, embedder, store = Gateway(settings, "tictactoe", cache), Embedder(cache=cache), Store(workspace)
     for kind in KINDS:
         pieces = knowledge(kind)

@@ -147,7 +147,7 @@ def run_rounds(current: list[Knowledge], vectors_of, settings: Settings, store: 
 
 
 def test_aggregation_shrinks_near_duplicates_and_stops(settings: Settings) -> None:
-    embedder = Embedder(cache=ResponseCache(settings.llm_cache_path))
+    embedder = Embedder(cache=ResponseCache(settings.llm_cache_location))
     store = Store(settings.workspace)
     final, counts, rounds_run = run_rounds(near_duplicates(), lambda ps: embedder.embed([piece_text(p) for p in ps]),
                                            settings, store)

@@ -10,7 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, Field, model_validator
+from pydantic import BaseModel, Field, field_validator, model_validator
 from pydantic_settings import (
     BaseSettings,
     PydanticBaseSettingsSource,
@@ -18,6 +18,7 @@ from pydantic_settings import (
     TomlConfigSettingsSource,
 )
 
+from uri_core.llm.cache import POSTGRES_SCHEMES
 from uri_core.llm.roles import ROLE_DEFAULTS
 
 LOCAL_PREFIX = "local/"
@@ -224,7 +225,8 @@ class Settings(BaseSettings):
     preset: str = "paper"
     name: str = "default"
     home: Path | None = Field(default=None, description="workspace folder; default ./runs/<name>")
-    llm_cache: Path | None = Field(default=None, description="the LLM response cache; default <workspace>/llm_cache.sqlite")
+    llm_cache: str | None = Field(default=None, description="the LLM response cache: an SQLite file's path, or a "
+                                  "postgresql:// URL shared by many machines; default <workspace>/llm_cache.sqlite")
     model: str = Field(default="sim/{domain}", description="litellm model string for every role not overridden")
     models: dict[str, RoleModel] = Field(default_factory=dict, description="per-role overrides, keys in ROLES")
     embedding_model: str = "local/all-minilm-l6-v2"
@@ -280,9 +282,20 @@ class Settings(BaseSettings):
     def workspace(self) -> Path:
         return (self.home or Path("runs") / self.name).resolve()
 
+    @field_validator("llm_cache")
+    @classmethod
+    def _check_llm_cache(cls, value: str | None) -> str | None:
+        if value is not None and "://" in value and not value.startswith(POSTGRES_SCHEMES):
+            raise ValueError(f"llm_cache {value.split('://')[0]}:// is not supported: give an SQLite file's path "
+                             "or a postgresql:// URL")
+        return value
+
     @property
-    def llm_cache_path(self) -> Path:
-        return (self.llm_cache or self.workspace / "llm_cache.sqlite").resolve()
+    def llm_cache_location(self) -> str:
+        """The LLM cache's postgresql:// URL, or its SQLite file's absolute path."""
+        if self.llm_cache and self.llm_cache.startswith(POSTGRES_SCHEMES):
+            return self.llm_cache
+        return str(Path(self.llm_cache or self.workspace / "llm_cache.sqlite").resolve())
 
     def role(self, role: str, domain: str) -> RoleModel:
         """The fully resolved model settings of one role for one domain."""

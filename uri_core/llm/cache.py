@@ -1,9 +1,17 @@
-"""Content-addressed response cache and usage ledger in one SQLite file (WAL mode).
+"""Content-addressed response cache and usage ledger: one SQLite file (WAL mode, the embedded default) or
+a PostgreSQL database shared by many machines (`URI_LLM_CACHE=postgresql://...`, psycopg 3).
 
-Only validated answers are stored, so a re-run of a partially failed batch re-sends exactly the
-calls that had not succeeded. WAL plus a busy timeout makes it safe for several processes at once.
-Answers and usage counts are written in batches, one transaction at most every FLUSH_S and whenever
-the gateway's batch ends (Gateway.run), so a crash loses at most the last FLUSH_S of answers.
+Only validated answers are stored, so a re-run of a partially failed batch re-sends exactly the calls
+that had not succeeded. Answers and usage counts are buffered here and written together, one transaction
+at a time: at most FLUSH_S after they happen, whenever the gateway's batch ends (Gateway.run), and before
+the gateway hands a fresh answer to its caller (Gateway._committed), so a killed process loses no answer
+it had received.
+
+Both backends run the same SQL; they differ in placeholders, column types, how a transaction starts, and
+claims: on PostgreSQL a process that is about to send a request holds a session advisory lock on its key
+until the answer is committed (or the send failed), and another process missing the same key waits for
+it instead of sending it again. The server drops a killed process's locks with its connection. The
+SQLite file has no claims: the processes of one machine may each send a request that none had cached.
 """
 
 from __future__ import annotations
@@ -11,15 +19,21 @@ from __future__ import annotations
 import atexit
 import hashlib
 import json
+import logging
 import sqlite3
 import threading
 import time
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
+
+log = logging.getLogger(__name__)
 
 FLUSH_S = 0.5  # answers and usage counts are written in batches, at most this long after they happen
 USAGE_FIELDS = ("calls", "cache_hits", "reasks", "failures", "valid_first", "valid_after_reask",
                 "never_valid", "prompt_tokens", "completion_tokens", "cost")
+POSTGRES_SCHEMES = ("postgresql://", "postgres://")
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS responses (
@@ -27,7 +41,7 @@ CREATE TABLE IF NOT EXISTS responses (
     model TEXT NOT NULL,
     stage TEXT NOT NULL,
     answer TEXT NOT NULL,
-    created REAL NOT NULL
+    created {real} NOT NULL
 );
 CREATE TABLE IF NOT EXISTS usage (
     stage TEXT NOT NULL,
@@ -38,9 +52,9 @@ CREATE TABLE IF NOT EXISTS usage (
 );
 CREATE TABLE IF NOT EXISTS embeddings (
     key TEXT PRIMARY KEY,
-    vector BLOB NOT NULL
-);
-""".format(cols=",\n    ".join(f"{f} REAL NOT NULL DEFAULT 0" for f in USAGE_FIELDS))
+    vector {blob} NOT NULL
+)
+"""
 
 
 def request_key(**parts: Any) -> str:
@@ -49,30 +63,148 @@ def request_key(**parts: Any) -> str:
     return hashlib.sha256(blob).hexdigest()
 
 
-class ResponseCache:
+def is_postgres(location: str | Path) -> bool:
+    return isinstance(location, str) and location.startswith(POSTGRES_SCHEMES)
+
+
+class _SqliteDb:
+    param, real, blob = "?", "REAL", "BLOB"
+
     def __init__(self, path: Path) -> None:
-        self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.conn = sqlite3.connect(path, timeout=60, check_same_thread=False, isolation_level=None)
+        self.conn.execute("PRAGMA journal_mode=WAL")
+        self.conn.execute("PRAGMA synchronous=NORMAL")
+        self.conn.execute("PRAGMA busy_timeout=60000")
+
+    @contextmanager
+    def transaction(self, immediate: bool = True) -> Iterator[None]:
+        self.conn.execute("BEGIN IMMEDIATE" if immediate else "BEGIN")
+        try:
+            yield
+        except BaseException:
+            self.conn.execute("ROLLBACK")
+            raise
+        self.conn.execute("COMMIT")
+
+    def create(self, statements: list[str]) -> None:
+        with self.transaction():
+            for sql in statements:
+                self.conn.execute(sql)
+
+    def execute(self, sql: str, params: Sequence[Any] = ()) -> list[tuple]:
+        return self.conn.execute(sql, params).fetchall()
+
+    def executemany(self, sql: str, rows: list[Sequence[Any]]) -> None:
+        self.conn.executemany(sql, rows)
+
+    def claim(self, key: str) -> bool:
+        return True
+
+    def release(self, keys: list[str]) -> None:
+        pass
+
+    def close(self) -> None:
+        self.conn.close()
+
+
+class _PostgresDb:
+    param, real, blob = "%s", "DOUBLE PRECISION", "BYTEA"
+    _SCHEMA_LOCK = 0x75726963  # serialises CREATE TABLE IF NOT EXISTS between processes starting at once
+
+    def __init__(self, url: str) -> None:
+        try:
+            import psycopg
+        except ImportError as err:  # pragma: no cover - psycopg is a dependency
+            raise RuntimeError("a postgresql:// LLM cache needs psycopg: pip install 'psycopg[binary]'") from err
+        try:
+            self.conn = psycopg.connect(url, autocommit=True)
+        except psycopg.OperationalError as err:
+            raise ConnectionError(f"cannot reach the LLM cache database {_redact(url)}: {err}") from err
+        # a commit returns before the server's WAL reaches its disk: a killed client loses nothing it had
+        # committed; only a crash of the server itself may lose its last fraction of a second
+        self.conn.execute("SET synchronous_commit TO off")
+
+    @contextmanager
+    def transaction(self, immediate: bool = True) -> Iterator[None]:
+        with self.conn.transaction():
+            yield
+
+    def create(self, statements: list[str]) -> None:
+        with self.transaction():
+            self.conn.execute("SELECT pg_advisory_xact_lock(%s)", (self._SCHEMA_LOCK,))
+            for sql in statements:
+                self.conn.execute(sql)
+
+    def execute(self, sql: str, params: Sequence[Any] = ()) -> list[tuple]:
+        cur = self.conn.execute(sql, params)
+        return cur.fetchall() if cur.description else []
+
+    def executemany(self, sql: str, rows: list[Sequence[Any]]) -> None:
+        with self.conn.cursor() as cur:
+            cur.executemany(sql, rows)
+
+    def claim(self, key: str) -> bool:
+        return bool(self.conn.execute("SELECT pg_try_advisory_lock(%s)", (_lock_id(key),)).fetchone()[0])
+
+    def release(self, keys: list[str]) -> None:
+        for key in keys:
+            self.conn.execute("SELECT pg_advisory_unlock(%s)", (_lock_id(key),))
+
+    def close(self) -> None:
+        self.conn.close()
+
+
+def _lock_id(key: str) -> int:
+    return int.from_bytes(bytes.fromhex(key[:16]), "big", signed=True)
+
+
+def _redact(url: str) -> str:
+    """The URL without its password, for messages."""
+    scheme, _, rest = url.partition("://")
+    creds, at, host = rest.rpartition("@")
+    return f"{scheme}://{creds.split(':')[0]}:***@{host}" if at and ":" in creds else url
+
+
+class ResponseCache:
+    def __init__(self, location: str | Path) -> None:
+        """`location`: a path of an SQLite file or a postgresql:// URL (libpq's; PGPASSWORD and ~/.pgpass
+        keep the password out of it)."""
+        if is_postgres(location):
+            self.location = str(location)
+            self._db: _SqliteDb | _PostgresDb = _PostgresDb(self.location)
+        else:
+            path = Path(location).resolve()
+            self.location = str(path)
+            self._db = _SqliteDb(path)
+        p = self._db.param
+        self._sql_get = f"SELECT answer FROM responses WHERE key = {p}"
+        self._sql_put = (f"INSERT INTO responses (key, model, stage, answer, created) VALUES ({p}, {p}, {p}, {p}, {p}) "
+                         "ON CONFLICT (key) DO NOTHING")
+        sets = ", ".join(f"{c} = usage.{c} + excluded.{c}" for c in USAGE_FIELDS)
+        self._sql_usage = (f"INSERT INTO usage (stage, role, model, {', '.join(USAGE_FIELDS)}) "
+                           f"VALUES ({', '.join([p] * (3 + len(USAGE_FIELDS)))}) "
+                           f"ON CONFLICT (stage, role, model) DO UPDATE SET {sets}")
+        self._sql_put_embedding = f"INSERT INTO embeddings (key, vector) VALUES ({p}, {p}) ON CONFLICT (key) DO NOTHING"
         self._lock = threading.Lock()
-        self._conn = sqlite3.connect(self.path, timeout=60, check_same_thread=False, isolation_level=None)
-        self._conn.execute("PRAGMA journal_mode=WAL")
-        self._conn.execute("PRAGMA synchronous=NORMAL")
-        self._conn.execute("PRAGMA busy_timeout=60000")
+        schema = _SCHEMA.format(real=self._db.real, blob=self._db.blob,
+                                cols=",\n    ".join(f"{f} {self._db.real} NOT NULL DEFAULT 0" for f in USAGE_FIELDS))
         with self._lock:
-            self._conn.executescript(_SCHEMA)
+            self._db.create([s for s in schema.split(";") if s.strip()])
         self._pending: dict[tuple[str, str, str], dict[str, float]] = {}
         self._pending_answers: dict[str, tuple[str, str, str, float]] = {}  # key -> (model, stage, answer, time)
+        self._claims: set[str] = set()
         self._last_flush = time.monotonic()
         self._closed = False
-        atexit.register(self.flush)
+        atexit.register(self._flush_at_exit)
 
     def get(self, key: str) -> str | None:
         with self._lock:
             pending = self._pending_answers.get(key)
             if pending is not None:
                 return pending[2]
-            row = self._conn.execute("SELECT answer FROM responses WHERE key = ?", (key,)).fetchone()
-        return row[0] if row else None
+            rows = self._db.execute(self._sql_get, (key,))
+        return rows[0][0] if rows else None
 
     def put(self, key: str, *, model: str, stage: str, answer: str) -> None:
         with self._lock:
@@ -82,7 +214,27 @@ class ResponseCache:
     def count(self) -> int:
         self.flush()
         with self._lock:
-            return self._conn.execute("SELECT COUNT(*) FROM responses").fetchone()[0]
+            return self._db.execute("SELECT COUNT(*) FROM responses")[0][0]
+
+    # ------------------------------------------------------------ claims (PostgreSQL; SQLite always grants)
+
+    def claim(self, key: str) -> bool:
+        """True when this process may send `key`: no other process holds it. Held until the key's answer is
+        committed by flush() or release() gives it up."""
+        with self._lock:
+            if key in self._claims:
+                return True
+            if self._closed or not self._db.claim(key):
+                return False
+            self._claims.add(key)
+            return True
+
+    def release(self, key: str) -> None:
+        """Give up a claim without an answer (the send failed or its answer did not validate)."""
+        with self._lock:
+            if key in self._claims and not self._closed:
+                self._claims.discard(key)
+                self._db.release([key])
 
     # ------------------------------------------------------------ usage ledger
 
@@ -101,55 +253,56 @@ class ResponseCache:
             self.flush()
 
     def flush(self) -> None:
-        """Write the pending answers and usage counts, all in one transaction."""
-        sets = ", ".join(f"{c} = {c} + excluded.{c}" for c in USAGE_FIELDS)
-        sql = (f"INSERT INTO usage (stage, role, model, {', '.join(USAGE_FIELDS)}) "
-               f"VALUES (?, ?, ?, {', '.join('?' * len(USAGE_FIELDS))}) "
-               f"ON CONFLICT (stage, role, model) DO UPDATE SET {sets}")
+        """Write the pending answers and usage counts, all in one transaction, then give up the claims of
+        the answers written. Rows go in key order, so two writers lock shared rows in the same order."""
         with self._lock:
             self._last_flush = time.monotonic()
             if self._closed or not (self._pending or self._pending_answers):
                 return
-            self._conn.execute("BEGIN IMMEDIATE")
-            try:
-                self._conn.executemany(
-                    "INSERT OR IGNORE INTO responses (key, model, stage, answer, created) VALUES (?, ?, ?, ?, ?)",
-                    [(key, *row) for key, row in self._pending_answers.items()])
-                self._conn.executemany(sql, [(*key, *[row.get(c, 0.0) for c in USAGE_FIELDS])
-                                             for key, row in self._pending.items()])
-            except BaseException:
-                self._conn.execute("ROLLBACK")
-                raise
-            self._conn.execute("COMMIT")
+            answers = sorted(self._pending_answers.items())
+            with self._db.transaction():
+                self._db.executemany(self._sql_put, [(key, *row) for key, row in answers])
+                self._db.executemany(self._sql_usage, [(*key, *[row.get(c, 0.0) for c in USAGE_FIELDS])
+                                                       for key, row in sorted(self._pending.items())])
             self._pending, self._pending_answers = {}, {}
+            done = [key for key, _ in answers if key in self._claims]
+            self._claims.difference_update(done)
+            self._db.release(done)
+
+    def _flush_at_exit(self) -> None:
+        try:
+            self.flush()
+        except Exception as err:  # the database went away first (a server stopped before this process)
+            log.warning("the LLM cache %s could not write its last answers and usage counts: %s",
+                        _redact(self.location), err)
 
     def usage_rows(self) -> list[dict[str, Any]]:
         self.flush()
         with self._lock:
-            cur = self._conn.execute(f"SELECT stage, role, model, {', '.join(USAGE_FIELDS)} FROM usage "
-                                     "ORDER BY stage, role, model")
-            names = [d[0] for d in cur.description]
-            return [dict(zip(names, row, strict=True)) for row in cur.fetchall()]
+            rows = self._db.execute(f"SELECT stage, role, model, {', '.join(USAGE_FIELDS)} FROM usage "
+                                    "ORDER BY stage, role, model")
+        names = ("stage", "role", "model", *USAGE_FIELDS)
+        return [dict(zip(names, row, strict=True)) for row in rows]
 
     # ------------------------------------------------------------ embeddings
 
     def get_embeddings(self, keys: list[str]) -> dict[str, bytes]:
         out: dict[str, bytes] = {}
+        p = self._db.param
         with self._lock:
             for i in range(0, len(keys), 500):
                 chunk = keys[i:i + 500]
-                q = f"SELECT key, vector FROM embeddings WHERE key IN ({', '.join('?' * len(chunk))})"
-                out.update(self._conn.execute(q, chunk).fetchall())
+                q = f"SELECT key, vector FROM embeddings WHERE key IN ({', '.join([p] * len(chunk))})"
+                out.update((k, bytes(v)) for k, v in self._db.execute(q, chunk))
         return out
 
     def put_embeddings(self, items: dict[str, bytes]) -> None:
-        with self._lock:
-            self._conn.execute("BEGIN")
-            self._conn.executemany("INSERT OR IGNORE INTO embeddings (key, vector) VALUES (?, ?)", items.items())
-            self._conn.execute("COMMIT")
+        with self._lock, self._db.transaction(immediate=False):
+            self._db.executemany(self._sql_put_embedding, sorted(items.items()))
 
     def close(self) -> None:
         self.flush()
         with self._lock:
             self._closed = True
-            self._conn.close()
+            self._claims.clear()
+            self._db.close()

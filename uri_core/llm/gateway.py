@@ -49,6 +49,8 @@ T = TypeVar("T", bound=BaseModel)
 
 # max_tokens of the second ask when a provider's own default limit cut the answer (none was set)
 ROOM_AFTER_CUT = 8192
+COMMIT_WINDOW_S = 0.005  # a fresh answer waits this long for others to share its cache transaction
+CLAIM_POLL_S = 0.05  # how often a request another process is sending looks for its answer
 
 TRANSIENT = (litellm.Timeout, litellm.RateLimitError, litellm.InternalServerError, litellm.ServiceUnavailableError,
              litellm.APIConnectionError, litellm.BadGatewayError)
@@ -313,10 +315,11 @@ class Gateway:
     def __init__(self, settings: Settings, domain: str, cache: ResponseCache | None = None) -> None:
         self.settings = settings
         self.domain = domain
-        self.cache = cache or ResponseCache(settings.llm_cache_path)
+        self.cache = cache or ResponseCache(settings.llm_cache_location)
         self.limiter = process_limiter(settings.concurrency, settings.requests_per_second)
         self._no_json_mode: set[str] = set()
         self._in_flight: dict[str, asyncio.Future[str]] = {}  # request key -> its send (on the loop's thread)
+        self._commit: asyncio.Task[None] | None = None  # the cache transaction fresh answers wait for
         self.sim = sim_client(settings)
         register_local_provider()
 
@@ -357,6 +360,7 @@ class Gateway:
                               temperature=rm.temperature, seed=seed, prompt_version=self.settings.prompt_version,
                               extra=rm.extra, sim=self._sim_key(model))
             raw = self.cache.get(key) if use_cache else None
+            fresh = raw is None
             if raw is not None:
                 self.cache.add_usage(stage, role, model, cache_hits=1)
             else:
@@ -369,11 +373,14 @@ class Gateway:
             try:
                 value, extras = parse_answer_extras(raw, response_model)
             except (ValidationError, ValueError) as err:
+                self.cache.release(key)
                 last_error = f"{FORMAT_ERROR}: {_short_error(err)}"
                 format_errors += 1
             else:
                 if use_cache:
                     self.cache.put(key, model=model, stage=stage, answer=raw)
+                    if fresh:
+                        await self._committed()
                 last_value, last_extras = value, extras
                 try:
                     if check is not None:
@@ -438,7 +445,8 @@ class Gateway:
                          response_model: type[BaseModel], seed: int | None, key: str, cut: str | None,
                          share: bool) -> str:
         """One send per request key at a time: a caller asking what another caller is asking already waits for
-        that answer (counted as a cache hit) instead of sending the same request again."""
+        that answer (counted as a cache hit) instead of sending the same request again; so does a process
+        asking what another process sharing its PostgreSQL cache is sending (ResponseCache.claim)."""
         if not share:
             return await self._send(stage, role, rm, messages, response_model, seed, key, cut)
         pending = self._in_flight.get(key)
@@ -449,8 +457,13 @@ class Gateway:
         # the first caller sends itself (a task of its own would start the send only after every other ready one)
         answer = self._in_flight[key] = asyncio.get_running_loop().create_future()
         try:
-            raw = await self._send(stage, role, rm, messages, response_model, seed, key, cut)
+            raw = await self._claimed(key)
+            if raw is not None:
+                self.cache.add_usage(stage, role, rm.model or "", cache_hits=1)
+            else:
+                raw = await self._send(stage, role, rm, messages, response_model, seed, key, cut)
         except BaseException as err:
+            self.cache.release(key)
             if isinstance(err, asyncio.CancelledError):
                 answer.cancel()
             else:
@@ -462,6 +475,31 @@ class Gateway:
             return raw
         finally:
             del self._in_flight[key]
+
+    async def _claimed(self, key: str) -> str | None:
+        """Claims `key` for this process to send; while another process holds it, waits for that one's answer.
+        None: this process sends it. A string: the answer another process committed meanwhile."""
+        while not self.cache.claim(key):
+            await asyncio.sleep(CLAIM_POLL_S)
+            if (raw := self.cache.get(key)) is not None:
+                return raw
+        raw = self.cache.get(key)  # committed between this process's miss and its claim
+        if raw is not None:
+            self.cache.release(key)
+        return raw
+
+    async def _committed(self) -> None:
+        """Waits until the answers put so far are committed to the cache, one transaction for every caller
+        waiting at once: an answer a caller received survives its process being killed."""
+        loop = asyncio.get_running_loop()
+        if self._commit is None or self._commit.done() or self._commit.get_loop() is not loop:
+            self._commit = loop.create_task(self._commit_soon())
+        await asyncio.shield(self._commit)
+
+    async def _commit_soon(self) -> None:
+        await asyncio.sleep(COMMIT_WINDOW_S)
+        self._commit = None  # a caller from here on waits for the next transaction
+        self.cache.flush()
 
     async def _send(self, stage: str, role: str, rm: RoleModel, messages: list[dict[str, str]],
                     response_model: type[BaseModel], seed: int | None, key: str, cut: str | None = None) -> str:
@@ -557,4 +595,4 @@ class Gateway:
 
 
 def open_gateway(settings: Settings, domain: str) -> Gateway:
-    return Gateway(settings, domain, ResponseCache(settings.llm_cache_path))
+    return Gateway(settings, domain, ResponseCache(settings.llm_cache_location))
