@@ -70,13 +70,15 @@ def wait_http(url: str, timeout_s: float, proc: subprocess.Popen | None = None, 
 
 
 @contextmanager
-def prefect_server(home: Path) -> Iterator[tuple[str, dict[str, str]]]:
-    """`prefect server start` on a free loopback port with its own PREFECT_HOME; yields (api url, child env)."""
+def prefect_server(home: Path, **server_env: str) -> Iterator[tuple[str, dict[str, str]]]:
+    """`prefect server start` on a free loopback port with its own PREFECT_HOME (and `server_env`, such as
+    PREFECT_API_DATABASE_CONNECTION_URL, for the server alone); yields (api url, child env)."""
     home.mkdir(parents=True, exist_ok=True)
     port = free_port()
     env = child_env(PREFECT_HOME=str(home))
     log = home / "server.log"
-    proc = start([str(BIN / "prefect"), "server", "start", "--host", "127.0.0.1", "--port", str(port)], env, log)
+    proc = start([str(BIN / "prefect"), "server", "start", "--host", "127.0.0.1", "--port", str(port)],
+                 {**env, **server_env}, log)
     url = f"http://127.0.0.1:{port}/api"
     try:
         wait_http(f"{url}/health", 120, proc, log)
