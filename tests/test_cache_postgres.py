@@ -53,34 +53,33 @@ def test_both_backends_keep_answers_usage_and_embeddings_alike(location: str) ->
 
 def test_a_postgres_claim_is_held_until_its_answer_is_committed_or_released(pg_database: str) -> None:
     one, two = ResponseCache(pg_database), ResponseCache(pg_database)
-    assert one.claim(KEY_A) and one.claim(KEY_A)  # held by one's connection, however often it asks
-    assert not two.claim(KEY_A)
+    assert one.claim(KEY_A) == one.claim(KEY_A) == (True, None)  # held by one's connection, however often asked
+    assert two.claim(KEY_A) == (False, None)
     one.put(KEY_A, model="m", stage="s", answer="A")
-    assert not two.claim(KEY_A)  # the answer is not committed yet
+    assert two.claim(KEY_A) == (False, None)  # the answer is not committed yet
     one.flush()
-    assert two.claim(KEY_A) and two.get(KEY_A) == "A"
-    two.release(KEY_A)
-    assert one.claim(KEY_B) and not two.claim(KEY_B)
+    assert two.claim(KEY_A) == (False, "A")  # committed: nothing left to send, nothing held
+    assert one.claim(KEY_B) == (True, None) and two.claim(KEY_B) == (False, None)
     one.release(KEY_B)  # a failed send gives the key up without an answer
-    assert two.claim(KEY_B) and two.get(KEY_B) is None
+    assert two.claim(KEY_B) == (True, None) and one.claim(KEY_B) == (False, None)
     one.close()
     two.close()
 
 
 def test_a_killed_holders_claims_go_with_its_connection(pg_database: str) -> None:
     code = ("import os, sys; from uri_core.llm.cache import ResponseCache\n"
-            f"c = ResponseCache({pg_database!r}); assert c.claim({KEY_A!r}); print('held', flush=True)\n"
+            f"c = ResponseCache({pg_database!r}); assert c.claim({KEY_A!r})[0]; print('held', flush=True)\n"
             "sys.stdin.read()")
     holder = subprocess.Popen([sys.executable, "-c", code], cwd=ROOT, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                               text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
     try:
         assert holder.stdout.readline().strip() == "held"
         waiter = ResponseCache(pg_database)
-        assert not waiter.claim(KEY_A)
+        assert waiter.claim(KEY_A) == (False, None)
         holder.kill()
         holder.wait(timeout=30)
         deadline = time.monotonic() + 10
-        while not waiter.claim(KEY_A):
+        while not waiter.claim(KEY_A)[0]:
             assert time.monotonic() < deadline, "the killed process's claim outlived it"
             time.sleep(0.05)
     finally:

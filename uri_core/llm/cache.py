@@ -98,8 +98,14 @@ class _SqliteDb:
     def executemany(self, sql: str, rows: list[Sequence[Any]]) -> None:
         self.conn.executemany(sql, rows)
 
-    def claim(self, key: str) -> bool:
-        return True
+    def write(self, batches: list[tuple[str, list[Sequence[Any]]]], release: list[str]) -> None:
+        with self.transaction():
+            for sql, rows in batches:
+                self.conn.executemany(sql, rows)
+
+    def claim(self, key: str, sql_get: str) -> tuple[bool, str | None]:
+        rows = self.execute(sql_get, (key,))
+        return True, rows[0][0] if rows else None
 
     def release(self, keys: list[str]) -> None:
         pass
@@ -144,12 +150,31 @@ class _PostgresDb:
         with self.conn.cursor() as cur:
             cur.executemany(sql, rows)
 
-    def claim(self, key: str) -> bool:
-        return bool(self.conn.execute("SELECT pg_try_advisory_lock(%s)", (_lock_id(key),)).fetchone()[0])
+    def write(self, batches: list[tuple[str, list[Sequence[Any]]]], release: list[str]) -> None:
+        """One transaction, then the claims given up: one round trip (a pipeline runs them in order, so no
+        waiter is let in before the answers are visible)."""
+        with self.conn.pipeline(), self.conn.cursor() as cur:
+            with self.conn.transaction():
+                for sql, rows in batches:
+                    cur.executemany(sql, rows)
+            if release:
+                cur.execute(self._SQL_RELEASE, ([_lock_id(k) for k in release],))
+
+    def claim(self, key: str, sql_get: str) -> tuple[bool, str | None]:
+        """The lock, then the answer as committed once the lock is held (the next statement's snapshot):
+        one round trip."""
+        with self.conn.pipeline():
+            lock = self.conn.execute("SELECT pg_try_advisory_lock(%s)", (_lock_id(key),))
+            get = self.conn.execute(sql_get, (key,))
+        held = bool(lock.fetchone()[0])
+        row = get.fetchone()
+        return held, row[0] if row else None
+
+    _SQL_RELEASE = "SELECT pg_advisory_unlock(k) FROM unnest(%s::bigint[]) AS k"
 
     def release(self, keys: list[str]) -> None:
-        for key in keys:
-            self.conn.execute("SELECT pg_advisory_unlock(%s)", (_lock_id(key),))
+        if keys:
+            self.conn.execute(self._SQL_RELEASE, ([_lock_id(k) for k in keys],))
 
     def close(self) -> None:
         self.conn.close()
@@ -218,16 +243,24 @@ class ResponseCache:
 
     # ------------------------------------------------------------ claims (PostgreSQL; SQLite always grants)
 
-    def claim(self, key: str) -> bool:
-        """True when this process may send `key`: no other process holds it. Held until the key's answer is
-        committed by flush() or release() gives it up."""
+    def claim(self, key: str) -> tuple[bool, str | None]:
+        """(held, answer): held when this process may send `key` because no other process holds it, until
+        the key's answer is committed by flush() or release() gives it up; the answer where one is cached
+        (then nothing is held)."""
         with self._lock:
+            pending = self._pending_answers.get(key)
+            if pending is not None:
+                return False, pending[2]
             if key in self._claims:
-                return True
-            if self._closed or not self._db.claim(key):
-                return False
-            self._claims.add(key)
-            return True
+                return True, None
+            if self._closed:
+                return False, None
+            held, answer = self._db.claim(key, self._sql_get)
+            if held and answer is not None:
+                self._db.release([key])
+            elif held:
+                self._claims.add(key)
+            return held and answer is None, answer
 
     def release(self, key: str) -> None:
         """Give up a claim without an answer (the send failed or its answer did not validate)."""
@@ -260,14 +293,12 @@ class ResponseCache:
             if self._closed or not (self._pending or self._pending_answers):
                 return
             answers = sorted(self._pending_answers.items())
-            with self._db.transaction():
-                self._db.executemany(self._sql_put, [(key, *row) for key, row in answers])
-                self._db.executemany(self._sql_usage, [(*key, *[row.get(c, 0.0) for c in USAGE_FIELDS])
-                                                       for key, row in sorted(self._pending.items())])
-            self._pending, self._pending_answers = {}, {}
             done = [key for key, _ in answers if key in self._claims]
+            self._db.write([(self._sql_put, [(key, *row) for key, row in answers]),
+                            (self._sql_usage, [(*key, *[row.get(c, 0.0) for c in USAGE_FIELDS])
+                                               for key, row in sorted(self._pending.items())])], done)
+            self._pending, self._pending_answers = {}, {}
             self._claims.difference_update(done)
-            self._db.release(done)
 
     def _flush_at_exit(self) -> None:
         try:

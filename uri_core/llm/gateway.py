@@ -479,14 +479,11 @@ class Gateway:
     async def _claimed(self, key: str) -> str | None:
         """Claims `key` for this process to send; while another process holds it, waits for that one's answer.
         None: this process sends it. A string: the answer another process committed meanwhile."""
-        while not self.cache.claim(key):
-            await asyncio.sleep(CLAIM_POLL_S)
-            if (raw := self.cache.get(key)) is not None:
+        while True:
+            held, raw = self.cache.claim(key)
+            if held or raw is not None:
                 return raw
-        raw = self.cache.get(key)  # committed between this process's miss and its claim
-        if raw is not None:
-            self.cache.release(key)
-        return raw
+            await asyncio.sleep(CLAIM_POLL_S)
 
     async def _committed(self) -> None:
         """Waits until the answers put so far are committed to the cache, one transaction for every caller
