@@ -71,7 +71,7 @@ lint: setup
 	$(BIN)/ruff check uri_core envs flows tests benchmarks
 
 # Every benchmark but the football table, which plays 360 full matches (about three hours on two cores).
-bench: setup setup-football
+bench: setup setup-football setup-postgres
 	for f in benchmarks/*.py; do [ $$f = benchmarks/football_eval.py ] && continue; \
 		echo "== $$f"; $(BIN)/python $$f || exit 1; done
 
