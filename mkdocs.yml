@@ -20,8 +20,12 @@ nav:
       - The pipeline: pipeline.md
       - Real LLMs: models.md
       - Prefect, schedules and resuming: prefect.md
+      - What the prompts hold: prompts.md
+      - Beyond one machine: scale-out.md
   - Games:
       - Google Research Football: football.md
+      - Blackjack: blackjack.md
+      - Adding a game: adding-a-game.md
   - The simulated provider: simulated-provider.md
   - Results:
       - Tic-Tac-Toe: results/tictactoe.md
