@@ -85,7 +85,7 @@ def test_fit_cuts_the_named_section_at_a_paragraph_boundary() -> None:
     assert 1 <= kept < 12
     assert context.token_counter("openai/gpt-4o-mini")(cut) <= limit
     original = messages[1]["content"].split("<text>\n")[1].split("\n</text>")[0].split("\n\n")
-    assert cut[1]["content"].split("<text>\n")[1].split("\n</text>")[0].split("\n\n") == original[:kept]
+    assert cut[1]["content"].split("<text>\n")[1].split("\n</text>")[0].split("\n\n") == original[-kept:]
     assert messages[1]["content"].count("Paragraph") == 12  # the caller's messages are untouched
     # one more paragraph would not have fitted
     assert context.token_counter("openai/gpt-4o-mini")(context._cut(messages, "text", kept + 1)) > limit

@@ -85,7 +85,8 @@ def token_counter(model: str, extra: dict[str, Any] | None = None) -> Callable[[
 
 
 def _cut(messages: Messages, tag: str, keep: int) -> Messages | None:
-    """The messages with section <tag> of the first user message cut to its first `keep` paragraphs."""
+    """The messages with section <tag> of the first user message cut to its last `keep` paragraphs: the cut section
+    is the context before the text a prompt asks about (extraction's <context>), so the nearest paragraphs stay."""
     out = [dict(m) for m in messages]
     for message in out:
         if message.get("role") != "user":
@@ -97,7 +98,7 @@ def _cut(messages: Messages, tag: str, keep: int) -> Messages | None:
         paragraphs = [p for p in re.split(r"\n\s*\n", found.group(1)) if p.strip()]
         if keep >= len(paragraphs) or keep < 1:
             return None
-        body = "\n\n".join(paragraphs[:keep])
+        body = "\n\n".join(paragraphs[-keep:])
         message["content"] = content[:found.start(1)] + body + content[found.end(1):]
         return out
     return None
