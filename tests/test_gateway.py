@@ -235,11 +235,11 @@ def test_the_bound_holds_under_100_concurrent_calls(make_gateway, monkeypatch):
     live = {"now": 0, "peak": 0}
     original = SimEngine.answer
 
-    async def counted(self, domain, messages, seed):
+    async def counted(self, domain, messages, seed, max_tokens=None):
         live["now"] += 1
         live["peak"] = max(live["peak"], live["now"])
         try:
-            return await original(self, domain, messages, seed)
+            return await original(self, domain, messages, seed, max_tokens)
         finally:
             live["now"] -= 1
 

@@ -22,7 +22,7 @@ def test_same_request_and_seed_give_the_same_answer_across_engines():
     msgs = prompt(echo="x")
     a, b = engine(), engine()
     assert a.answer_sync("toy", msgs, 4) == b.answer_sync("toy", msgs, 4) == a.answer_sync("toy", msgs, 4)
-    values = {json.loads(engine().answer_sync("toy", msgs, s))["value"] for s in range(20)}
+    values = {json.loads(engine().answer_sync("toy", msgs, s).text)["value"] for s in range(20)}
     assert len(values) == 20  # the call's seed matters
     assert engine(1).answer_sync("toy", msgs, 4) != a.answer_sync("toy", msgs, 4)  # so does the base seed
     assert engine().answer_sync("toy", prompt(echo="y"), 4) != a.answer_sync("toy", msgs, 4)
@@ -35,7 +35,7 @@ def test_answers_do_not_depend_on_faults_drawn_before():
     got = []
     for _ in range(20):
         try:
-            got.append(faulty.answer_sync("toy", msgs, 1))
+            got.append(faulty.answer_sync("toy", msgs, 1).text)
         except SimFault:
             pass
     assert got and set(got) == {clean}
@@ -54,7 +54,7 @@ def test_faults_come_at_their_rates_and_are_exclusive():
 
 
 def test_malformed_answers_are_truncated_json_and_429s_carry_retry_after():
-    bad = engine(malformed_rate=1.0).answer_sync("toy", prompt(), 0)
+    bad = engine(malformed_rate=1.0).answer_sync("toy", prompt(), 0).text
     with pytest.raises(json.JSONDecodeError):
         json.loads(bad)
     with pytest.raises(SimFault) as info:
@@ -74,4 +74,4 @@ def test_requests_are_read_from_heading_sections_and_feedback():
 
 
 def test_ping_is_answered_without_a_responder():
-    assert json.loads(SimEngine(SimSettings()).answer_sync("no-such-game", ping_messages(), None)) == {"ok": True}
+    assert json.loads(SimEngine(SimSettings()).answer_sync("no-such-game", ping_messages(), None).text) == {"ok": True}

@@ -43,6 +43,38 @@ class RoleModel(BaseModel):
     extra: dict[str, Any] = Field(default_factory=dict, description="passed to litellm as keyword arguments")
 
 
+REALISTIC_DEVIATIONS = ("think", "prose", "fence", "extra_key", "case", "cut", "reward_scale", "refusal",
+                        "state_slip")
+
+
+class RealisticSettings(BaseModel):
+    """The simulated provider's realistic-answers mode (docs/realistic-answers.md): each deviation a real model
+    makes, drawn on its own per answer at its rate. A rate left unset (None) is `rate`; all 0 by default."""
+
+    rate: float = Field(default=0.0, ge=0, le=1, description="the rate of every deviation whose own is unset")
+    think: float | None = Field(default=None, ge=0, le=1, description="a <think> block, holding a code fence, "
+                                "before the answer")
+    prose: float | None = Field(default=None, ge=0, le=1, description="a sentence before and after the JSON")
+    fence: float | None = Field(default=None, ge=0, le=1, description="the JSON inside a ```json fence")
+    extra_key: float | None = Field(default=None, ge=0, le=1, description="a key the answer model does not have")
+    case: float | None = Field(default=None, ge=0, le=1, description="keys and one-word values capitalised")
+    cut: float | None = Field(default=None, ge=0, le=1, description="reasoning that runs past the role's default "
+                              "max_tokens: the answer is cut there (finish_reason 'length')")
+    reward_scale: float | None = Field(default=None, ge=0, le=1, description="the reward on another scale")
+    reward_factor: float = Field(default=10.0, description="the other scale: the reward times this")
+    refusal: float | None = Field(default=None, ge=0, le=1, description="a refusal that holds no JSON")
+    state_slip: float | None = Field(default=None, ge=0, le=1, description="the next state in the model's own "
+                                     "format, not the game's (the game's responder says how: slip_state)")
+
+    def rates(self) -> dict[str, float]:
+        """Each deviation's rate, `rate` where its own is unset."""
+        return {d: self.rate if getattr(self, d) is None else getattr(self, d) for d in REALISTIC_DEVIATIONS}
+
+    @property
+    def on(self) -> bool:
+        return any(self.rates().values())
+
+
 class SimSettings(BaseModel):
     """The offline simulated provider: how wrong its answers are and which faults it injects."""
 
@@ -62,6 +94,7 @@ class SimSettings(BaseModel):
     stall_rate: float = Field(default=0.0, ge=0, le=1, description="no answer for stall_s (past the client timeout)")
     stall_s: float = Field(default=120.0, ge=0)
     drop_rate: float = Field(default=0.0, ge=0, le=1, description="connection dropped mid-answer")
+    realistic: RealisticSettings = Field(default_factory=RealisticSettings)
 
     @model_validator(mode="after")
     def _check_total(self) -> SimSettings:
@@ -70,10 +103,15 @@ class SimSettings(BaseModel):
         return self
 
     def answer_rates(self) -> dict[str, float]:
-        """The settings that change the simulator's answers (faults do not): part of its cache key."""
-        return {"policy_random_rate": self.policy_random_rate, "dynamics_error_rate": self.dynamics_error_rate,
-                "reward_error_rate": self.reward_error_rate, "illegal_action_rate": self.illegal_action_rate,
-                "covered_error_scale": self.covered_error_scale}
+        """The settings that change the simulator's answers (faults do not): part of its cache key. The
+        realistic deviations are in it only where one is on, so the keys of a run without them stay as they were."""
+        rates = {"policy_random_rate": self.policy_random_rate, "dynamics_error_rate": self.dynamics_error_rate,
+                 "reward_error_rate": self.reward_error_rate, "illegal_action_rate": self.illegal_action_rate,
+                 "covered_error_scale": self.covered_error_scale}
+        if self.realistic.on:
+            rates |= {f"realistic_{d}": r for d, r in self.realistic.rates().items()}
+            rates["realistic_reward_factor"] = self.realistic.reward_factor
+        return rates
 
     @property
     def fault_rate(self) -> float:

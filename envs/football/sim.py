@@ -542,6 +542,20 @@ class FootballResponder:
             raise ValueError(f"the football simulator has no answer for role {request.role!r}")
         return handler(request, rng, sim)
 
+    @staticmethod
+    def slip_state(state: dict[str, Any], rng: random.Random) -> dict[str, Any]:
+        """A next state as a model writes it in its own terms (the realistic mode): a zone as the text "(12,5)",
+        the ball's or the active player's, in place of the list [12, 5]."""
+        active = f"player_{state.get('active_player')}"
+        where = "ball_zone" if rng.random() < 0.5 or not isinstance(state.get(active), dict) else active
+        zone = state.get(where) if where == "ball_zone" else state[where].get("zone")
+        if not isinstance(zone, list) or len(zone) != 2:
+            return state
+        text = f"({zone[0]},{zone[1]})"
+        if where == "ball_zone":
+            return {**state, "ball_zone": text}
+        return {**state, where: {**state[where], "zone": text}}
+
     # ------------------------------------------------------------------ understanding
     def _extract(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         return extract(request.sections, GRAMMAR, PARAMS)

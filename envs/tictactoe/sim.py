@@ -148,6 +148,19 @@ class TicTacToeResponder:
             raise ValueError(f"the tictactoe simulator has no answer for role {request.role!r}")
         return handler(request, rng, sim)
 
+    @staticmethod
+    def slip_state(state: dict[str, Any], rng: random.Random) -> dict[str, Any]:
+        """A next state as a model writes it in its own terms (the realistic mode): the board as three rows,
+        or its cells as 'X', 'O' and ' ' and the turn as a mark, in place of the game's 0/1/2 encoding."""
+        board = state.get("board")
+        if not isinstance(board, list) or len(board) != 9:
+            return state
+        if rng.random() < 0.5:
+            return {**state, "board": [board[0:3], board[3:6], board[6:9]]}
+        marks = {0: " ", 1: "X", 2: "O"}
+        return {**state, "board": [marks.get(c, c) for c in board],
+                "player_turn": marks.get(state.get("player_turn"), state.get("player_turn"))}
+
     # ------------------------------------------------------------------ understanding
     def _extract(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         return extract(request.sections, GRAMMAR)

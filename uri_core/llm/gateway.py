@@ -259,6 +259,16 @@ def _fold_case(value: Any, allowed: tuple[str, ...]) -> Any:
     return matches[0] if len(matches) == 1 else value
 
 
+def _fold_keys(data: dict[str, Any], model: type[BaseModel]) -> None:
+    """Keys that differ from one of the model's fields in case only ("Knowledge", "Next_State") renamed to it,
+    where the answer does not also hold the field itself."""
+    fields = {name.casefold(): name for name in model.model_fields}
+    for key in [k for k in data if k not in model.model_fields]:
+        name = fields.get(key.strip().casefold())
+        if name is not None and name not in data:
+            data[name] = data.pop(key)
+
+
 def parse_answer(text: str, model: type[T]) -> T:
     return parse_answer_extras(text, model)[0]
 
@@ -266,8 +276,9 @@ def parse_answer(text: str, model: type[T]) -> T:
 def parse_answer_extras(text: str, model: type[T]) -> tuple[T, dict[str, Any]]:
     """The answer, and the top-level keys of its JSON object that the model does not have (set aside, not an
     error: models add keys of their own; the simulated provider adds `sim_fault`). The object is found as
-    find_json finds it, after any reasoning block; a top-level Literal field's value may differ in case."""
+    find_json finds it, after any reasoning block; a top-level key or Literal field's value may differ in case."""
     data: dict[str, Any] = find_json(without_thinking(text))[2]
+    _fold_keys(data, model)
     extras = {k: data.pop(k) for k in list(data) if k not in model.model_fields}
     for name, allowed in _literal_fields(model).items():
         if name in data:
@@ -487,7 +498,7 @@ class Gateway:
                 try:
                     self.cache.add_usage(stage, role, model, calls=1)
                     if model.startswith(SIM_PREFIX):
-                        reply = await self.sim.acompletion(model, messages, seed)
+                        reply = await self.sim.acompletion(model, messages, seed, kwargs.get("max_tokens"))
                     else:
                         reply = litellm_reply(await litellm.acompletion(**kwargs))
                 except TRANSIENT as err:

@@ -67,17 +67,19 @@ class SimClient:
     def __init__(self, engine: SimEngine) -> None:
         self.engine = engine
 
-    async def acompletion(self, model: str, messages: list[dict[str, Any]], seed: int | None) -> Reply:
+    async def acompletion(self, model: str, messages: list[dict[str, Any]], seed: int | None,
+                          max_tokens: int | None = None) -> Reply:
         domain = model.removeprefix(SIM_PREFIX)
         try:
-            content = await self.engine.answer(domain, messages, seed)
+            written = await self.engine.answer(domain, messages, seed, max_tokens)
         except SimFault as fault:
             raise provider_error(fault, model) from fault
         except ValueError as err:  # a request the simulator cannot read: what a provider answers with a 400
             raise litellm.BadRequestError(str(err), model=model, llm_provider="sim") from err
         prompt = sum(count_tokens(str(m.get("content", ""))) for m in messages)
-        return Reply(content=content, finish_reason="stop", prompt_tokens=prompt,
-                     completion_tokens=count_tokens(content))
+        completion = max_tokens if written.finish_reason == "length" and max_tokens else count_tokens(written.text)
+        return Reply(content=written.text, finish_reason=written.finish_reason, prompt_tokens=prompt,
+                     completion_tokens=completion)
 
 
 def sim_client(settings: Settings) -> SimClient:

@@ -3,23 +3,27 @@
 It answers only from what the prompt holds: the role from the prompt's `# Task:` heading, the
 inputs from its tagged sections (<text>, <knowledge>, <state_json> ...). The game supplies the
 answers through its SimResponder; this frame adds determinism (the same request and seed give the
-same answer), the configured error rates, and fault injection (latency, malformed JSON, errors).
+same answer), the configured error rates, fault injection (latency, malformed JSON, errors) and, in its
+realistic-answers mode, answers written the way real models write them (uri_core.llm.sim_realistic).
 """
 
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 import hashlib
 import json
 import random
 import re
 import threading
+from collections import Counter
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 from pydantic import BaseModel
 
 from uri_core.llm.errors import FORMAT_ERROR
+from uri_core.llm.sim_realistic import Written, deviation_rng, draw, write
 from uri_core.settings import SimSettings
 
 _HEADING = re.compile(r"^# Task: (?P<role>[a-z_]+)\b", re.MULTILINE)
@@ -64,7 +68,9 @@ class SimRequest:
 
 
 class SimResponder(Protocol):
-    """Implemented by each game: the answer (a JSON-able dict) for one request."""
+    """Implemented by each game: the answer (a JSON-able dict) for one request. It may also have
+    `slip_state(state, rng) -> state`: a next state written in a model's own format rather than the game's, for
+    the realistic mode's state-format slips (a game without it gets none)."""
 
     def respond(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]: ...
 
@@ -129,6 +135,7 @@ class SimEngine:
         # answers themselves stay those of a run without faults.
         self._faults = random.Random(base_seed + 7919)
         self._faults_lock = threading.Lock()
+        self.deviations: Counter[str] = Counter()  # the realistic deviations this engine sent, by name
 
     def responder(self, domain: str) -> SimResponder:
         if domain not in self._responders:
@@ -152,11 +159,46 @@ class SimEngine:
 
     def content(self, domain: str, messages: list[dict[str, Any]], seed: int | None) -> str:
         """The clean answer: a function of the request, the seed and the engine's base seed only."""
+        answer = self._answer(domain, messages, seed)
+        return json.dumps(answer if answer is not None else {"ok": True}, ensure_ascii=False)
+
+    def _answer(self, domain: str, messages: list[dict[str, Any]], seed: int | None) -> dict[str, Any] | None:
+        """The clean answer as a dict (None for a ping)."""
         request = parse_request(messages, seed)
         if request.role == PING_ROLE:
-            return json.dumps({"ok": True})
+            return None
+        if self.sim.realistic.on:
+            request.attempt -= self._form_corrections(domain, messages, seed)
         rng = request_rng(self.base_seed, domain, request)
-        return json.dumps(self.responder(domain).respond(request, rng, self.sim), ensure_ascii=False)
+        return self.responder(domain).respond(request, rng, self.sim)
+
+    def written(self, domain: str, messages: list[dict[str, Any]], seed: int | None,
+                max_tokens: int | None = None) -> Written:
+        """The answer as the provider sends it: clean, or with the realistic deviations drawn for this request."""
+        answer = self._answer(domain, messages, seed)
+        if answer is None:
+            return Written(json.dumps({"ok": True}), "stop", ())
+        if not self.sim.realistic.on:
+            return Written(json.dumps(answer, ensure_ascii=False), "stop", ())
+        rng = deviation_rng(self.base_seed, domain, messages, seed)
+        drawn = draw(self.sim.realistic, rng)
+        role = parse_request(messages, seed).role
+        slip = getattr(self.responder(domain), "slip_state", None)
+        return write(answer, role, drawn, rng, self.sim.realistic, slip, max_tokens)
+
+    def _form_corrections(self, domain: str, messages: list[dict[str, Any]], seed: int | None) -> int:
+        """Re-asks that rejected an answer of this engine whose content deviated (a reward on another scale, a
+        next state in another format): a model told so corrects the form and keeps what it meant."""
+        count = 0
+        for at in range(2, len(messages)):
+            found = _SECTION.search(str(messages[at].get("content", ""))) if messages[at].get("role") == "user" \
+                else None
+            if found is None or found["tag"] != "feedback" or FORMAT_ERROR in found["body"] \
+                    or messages[at - 1].get("role") != "assistant":
+                continue
+            if self.written(domain, messages[:at - 1], seed).content_deviated:
+                count += 1
+        return count
 
     def fault_error(self, fault: str | None) -> SimFault | None:
         """The error an in-process call reports for a fault (stalls and drops surface as the client sees them)."""
@@ -174,15 +216,20 @@ class SimEngine:
     def truncate(answer: str) -> str:
         return answer[: max(1, len(answer) // 2)]
 
-    def answer_sync(self, domain: str, messages: list[dict[str, Any]], seed: int | None) -> str:
+    def answer_sync(self, domain: str, messages: list[dict[str, Any]], seed: int | None,
+                    max_tokens: int | None = None) -> Written:
         fault = self.draw_fault()
         error = self.fault_error(fault)
         if error is not None:
             raise error
-        answer = self.content(domain, messages, seed)
-        return self.truncate(answer) if fault == "malformed" else answer
+        answer = self.written(domain, messages, seed, max_tokens)
+        if answer.deviations:
+            with self._faults_lock:
+                self.deviations.update(answer.deviations)
+        return dataclasses.replace(answer, text=self.truncate(answer.text)) if fault == "malformed" else answer
 
-    async def answer(self, domain: str, messages: list[dict[str, Any]], seed: int | None) -> str:
+    async def answer(self, domain: str, messages: list[dict[str, Any]], seed: int | None,
+                     max_tokens: int | None = None) -> Written:
         if self.sim.latency_s:
             await asyncio.sleep(self.sim.latency_s)
-        return self.answer_sync(domain, messages, seed)
+        return self.answer_sync(domain, messages, seed, max_tokens)

@@ -23,6 +23,8 @@ COMBINED_ROLE = "dynamics_reward"
 class WithCombinedRole:
     def __init__(self, responder: SimResponder) -> None:
         self.responder = responder
+        # the realistic mode's state-format slips are the game's (uri_core.llm.sim_realistic)
+        self.slip_state = getattr(responder, "slip_state", None)
 
     def respond(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         if request.role != COMBINED_ROLE:

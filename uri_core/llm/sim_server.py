@@ -134,16 +134,19 @@ class SimApp:
             raise HTTPError(400, "streaming is not supported by the simulated provider", "unsupported")
         seed = body.get("seed")
         try:
-            content = self.engine.content(self.domain, messages, seed if isinstance(seed, int) else None)
+            max_tokens = body.get("max_tokens")
+            written = self.engine.written(self.domain, messages, seed if isinstance(seed, int) else None,
+                                          max_tokens if isinstance(max_tokens, int) else None)
         except (ValueError, KeyError) as err:
             raise HTTPError(400, str(err), "invalid_request") from err
+        content, finish = written.text, written.finish_reason
         if truncate:
             content = self.engine.truncate(content)
         prompt = sum(count_tokens(str(m.get("content", ""))) for m in messages)
-        completion = count_tokens(content)
+        completion = max_tokens if finish == "length" else count_tokens(content)
         return {"id": f"chatcmpl-{uuid.uuid4().hex[:24]}", "object": "chat.completion", "created": int(time.time()),
                 "model": str(body.get("model") or self.model_id),
-                "choices": [{"index": 0, "finish_reason": "stop", "logprobs": None,
+                "choices": [{"index": 0, "finish_reason": finish, "logprobs": None,
                              "message": {"role": "assistant", "content": content}}],
                 "usage": {"prompt_tokens": prompt, "completion_tokens": completion,
                           "total_tokens": prompt + completion}}
