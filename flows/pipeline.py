@@ -55,6 +55,8 @@ def run_pipeline(domain: str, settings: Settings, book: str | None = None) -> di
         "models": {role: settings.role(role, domain).model for role in ROLES},
         "evaluation": evaluation, "stages": stages,
         "estimate_vs_actual": side_by_side(estimate(settings, rt.domain), run_usage),
+        **({"sim_deviations": dict(sorted(rt.gateway.sim.engine.deviations.items()))}
+           if settings.sim.realistic.on else {}),
         "reports": str(settings.workspace / "reports"),
     }
     write_json(settings.workspace / "reports" / "summary.json", summary)
