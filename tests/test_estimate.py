@@ -10,15 +10,28 @@ import pytest
 from typer.testing import CliRunner
 
 from uri_core.domain import load_domain
-from uri_core.estimate import Assumptions, context_lengths, estimate, mean_episode_steps, side_by_side
+from uri_core.estimate import (
+    ESTIMATED_ROLES,
+    Assumptions,
+    context_lengths,
+    estimate,
+    mean_episode_steps,
+    resolve,
+    side_by_side,
+)
 from uri_core.llm.pricing import price
 from uri_core.settings import RoleModel, Settings
 
-FIXED = Assumptions(episode_steps=3.5)
+FIXED = Assumptions(episode_steps=3.5, grouped_share=0.5, reask_rate={r: 0.1 for r in ESTIMATED_ROLES})
 
 
 def _by_role(est) -> dict:
-    return {r.role: r for r in est.roles}
+    """The understanding's and the rehearsal's rows by role (evaluation's are _evaluation's)."""
+    return {r.role: r for r in est.roles if r.stage != "evaluate"}
+
+
+def _evaluation(est) -> dict:
+    return {r.role: r for r in est.roles if r.stage == "evaluate"}
 
 
 @pytest.fixture
@@ -67,7 +80,7 @@ def test_counts_follow_the_preset(clean_env: Path, ttt) -> None:
 
 
 def test_horizon_and_reuse_cut_the_rollout(clean_env: Path, ttt) -> None:
-    long = Assumptions(episode_steps=9.0)
+    long = Assumptions(episode_steps=9.0, reask_rate={r: 0.1 for r in ESTIMATED_ROLES})
     base = _by_role(estimate(Settings(preset="tiny"), ttt, long))
     cut = _by_role(estimate(Settings(preset="tiny", rehearse={"horizon": 2, "instantiate_reuse": 1}), ttt, long))
     assert math.isclose(base["policy"].calls, 8 * 9 * 1.1, rel_tol=1e-6)
@@ -92,8 +105,8 @@ def test_counts_follow_the_book(clean_env: Path, ttt, tmp_path: Path) -> None:
 
 
 def test_tokens_come_from_the_filled_templates(clean_env: Path, ttt) -> None:
-    one = Assumptions(episode_steps=3.5, none_rate=1.0, reask_rate=0.0)
-    four = Assumptions(episode_steps=3.5, none_rate=0.0, reask_rate=0.0)
+    one = Assumptions(episode_steps=3.5, none_rate=1.0, reask_rate={"extract": 0.0})
+    four = Assumptions(episode_steps=3.5, none_rate=0.0, reask_rate={"extract": 0.0})
     short = _by_role(estimate(Settings(preset="tiny"), ttt, one))["extract"]
     long = _by_role(estimate(Settings(preset="tiny"), ttt, four))["extract"]
     assert short.calls == long.calls == 18 * 3
@@ -129,9 +142,14 @@ def test_side_by_side_sums_usage_per_role(clean_env: Path, ttt) -> None:
               "completion_tokens": 10, "cost": 0.0},
              {"stage": "evaluate", "role": "policy", "model": "sim/tictactoe", "calls": 99, "prompt_tokens": 9,
               "completion_tokens": 9, "cost": 0.0}]
-    rows = {r["role"]: r for r in side_by_side(est, usage)}
-    assert rows["extract"]["calls"] == 36 and rows["extract"]["prompt_tokens"] == 1000
-    assert rows["policy"]["calls"] == 0 and rows["policy"]["calls_est"] > 0
+    rows = {(r["stage"], r["role"]): r for r in side_by_side(est, usage)}
+    extract = rows[("understand", "extract")]
+    assert extract["calls"] == 36 and extract["prompt_tokens"] == 1000
+    assert extract["calls_ratio"] == pytest.approx(extract["calls_est"] / 36, abs=1e-3)
+    assert rows[("rehearse", "policy")]["calls"] == 0 and rows[("rehearse", "policy")]["calls_ratio"] is None
+    assert rows[("evaluate", "policy")]["calls"] == 99  # the behaviour policy's moves, its own row
+    assert rows[("understand", "aggregate")]["calls_ratio"] == (1.0 if rows[("understand", "aggregate")][
+        "calls_est"] == 0 else None)
 
 
 def test_cli_estimate_json(clean_env: Path) -> None:
@@ -161,3 +179,42 @@ def test_cli_estimate_uses_the_games_own_preset(clean_env: Path) -> None:
     out = json.loads(result.stdout)
     policy = next(r for r in out["roles"] if r["role"] == "policy")
     assert out["preset"] == "football-paper" and policy["calls"] >= 75_000
+
+
+def test_the_games_own_assumptions_under_the_callers(ttt) -> None:
+    own = ttt.estimate_assumptions()
+    a = resolve(ttt, None)
+    assert a.piece_tokens == own["piece_tokens"] and a.none_rate == own["none_rate"]
+    mine = resolve(ttt, Assumptions(none_rate=0.9, reask_rate={"policy": 0.5}))
+    assert mine.none_rate == 0.9 and mine.reask_rate["policy"] == 0.5
+    assert mine.reask_rate["dynamics"] == own["reask_rate"]["dynamics"]  # the rest of the dict stays the game's
+    assert mine.piece_tokens == own["piece_tokens"]
+
+
+def test_evaluation_counts_the_llm_opponents_and_the_behaviour_policy(clean_env: Path, ttt) -> None:
+    base = Assumptions(episode_steps=3.5, agent_sent_share=1.0, behaviour_sent_share=1.0,
+                       reask_rate={r: 0.0 for r in ESTIMATED_ROLES})
+    demo = _evaluation(estimate(Settings(preset="demo"), ttt, base))
+    # two LLM opponents (llm-agent, llm-rag), each against 8 checkpoints and the behaviour policy, 100 games each
+    per_game = demo["agent"].calls / (2 * 100 * (8 + 1))
+    assert 2.5 < per_game < 4.5  # the opponent's moves in a game the learner opens
+    only_random = _evaluation(estimate(Settings(preset="demo", evaluate={"opponents": ["random"]}), ttt, base))
+    assert only_random["agent"].calls == 0
+    assert demo["policy"].calls == pytest.approx(5 * only_random["policy"].calls)  # behaviour vs each opponent
+    assert demo["instantiate"].calls == demo["policy"].calls > 0
+    quiet = _evaluation(estimate(Settings(preset="demo", evaluate={"behaviour_games": 0}), ttt, base))
+    assert quiet["policy"].calls == 0 and quiet["agent"].calls == pytest.approx(demo["agent"].calls * 8 / 9)
+    rag_prompt = demo["agent"].prompt_tokens / demo["agent"].calls
+    agent_only = _evaluation(estimate(Settings(preset="demo", evaluate={"opponents": ["llm-agent"]}), ttt, base))
+    assert rag_prompt > agent_only["agent"].prompt_tokens / agent_only["agent"].calls  # RAG's passages
+
+
+def test_answer_sizes_are_the_games_own(clean_env: Path, ttt) -> None:
+    """A football dynamics answer writes a whole state (hundreds of tokens); a Tic-Tac-Toe one a few dozen."""
+    football = load_domain("football")
+    zero = Assumptions(episode_steps=5, thought_tokens={r: 0.0 for r in ("policy", "dynamics", "reward")})
+    f = _by_role(estimate(Settings(preset="tiny"), football, zero))
+    t = _by_role(estimate(Settings(preset="tiny"), ttt, zero))
+    per_call = {name: est["dynamics"].completion_tokens / est["dynamics"].calls for name, est in (("f", f), ("t", t))}
+    assert per_call["f"] > 400 and per_call["t"] < 40
+    assert f["reward"].completion_tokens / f["reward"].calls < 20

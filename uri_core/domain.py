@@ -156,6 +156,11 @@ class Domain(ABC):
         env.close()
         return states
 
+    def estimate_assumptions(self) -> dict[str, Any]:
+        """The game's own values of uri_core.estimate.Assumptions (what a model's answers decide: pieces per
+        paragraph, their size, thoughts, re-asks), measured on its runs; {} keeps the generic defaults."""
+        return {}
+
     def ablation_books(self) -> dict[str, Path]:
         """Other books the book ablation learns from (name -> file), beside the game's book and no book."""
         return {}

@@ -60,6 +60,11 @@ class FootballDomain(Domain):
     def sim_info(self) -> SimInfo:
         return SimInfo.load(_HERE / "sim_info.yaml")
 
+    def estimate_assumptions(self) -> dict[str, Any]:
+        import yaml
+
+        return yaml.safe_load((_HERE / "estimate.yaml").read_text(encoding="utf-8"))
+
     def book_path(self) -> Path:
         return _HERE / "book"
 

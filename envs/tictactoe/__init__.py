@@ -35,6 +35,11 @@ class TicTacToeDomain(Domain):
     def book_path(self) -> Path:
         return _HERE / "book" / "tictactoe.md"
 
+    def estimate_assumptions(self) -> dict[str, Any]:
+        import yaml
+
+        return yaml.safe_load((_HERE / "estimate.yaml").read_text(encoding="utf-8"))
+
     def ablation_books(self) -> dict[str, Path]:
         folder = _HERE / "ablation"
         return {"without strategy": folder / "no_strategy.md", "contrarian": folder / "contrarian.md",
