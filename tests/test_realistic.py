@@ -191,3 +191,35 @@ def test_the_engine_keeps_the_clean_answer_under_every_deviation_of_form() -> No
     assert set(written.deviations) == set(TOLERATED)
     assert json.loads(clean.content("toy", msgs, 2))["value"] == json.loads(
         written.text.split("```json\n")[1].split("\n```")[0])["Value"]
+
+
+@pytest.mark.slow
+def test_tiny_run_with_every_deviation_at_ten_percent(tmp_path) -> None:
+    """The whole tiny pipeline with every realistic deviation at 10%: it completes, and what was sent and what
+    it cost is counted (about 3 minutes on two cores)."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("URI_", "PREFECT_"))}
+    env |= {"PREFECT_HOME": str(tmp_path / "prefect-home"), "PREFECT_LOCAL_STORAGE_PATH": str(tmp_path / "storage"),
+            "URI_SIM__REALISTIC__RATE": "0.1"}
+    ws = tmp_path / "ws"
+    uri = Path(sys.executable).with_name("uri")
+    done = subprocess.run([str(uri), "run", "tictactoe", "--preset", "tiny", "--workspace", str(ws), "--json"],
+                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=1200)
+    assert done.returncode == 0, done.stderr[-4000:]
+    summary = json.loads((ws / "reports" / "summary.json").read_text())
+    sent = summary["sim_deviations"]
+    assert all(sent.get(d, 0) > 0 for d in ("think", "prose", "fence", "extra_key", "case", "cut", "refusal")), sent
+    calls = sum(s["calls"] for s in summary["stages"].values())
+    assert 0.05 < sent["refusal"] / calls < 0.15 and 0.05 < sent["cut"] / calls < 0.15
+    stages = summary["stages"]
+    for name in ("understand", "rehearse", "evaluate"):
+        assert stages[name]["reasks"] > 0 and stages[name]["failures"] > 0, name  # refusals asked again, cuts
+    failures = sum(s["failures"] for s in stages.values())
+    assert failures == sent["cut"]  # each cut answer is one failed call, asked again with more room
+    assert stages["rehearse"]["transitions"] > 0 and stages["rehearse"]["valid_fraction"] > 0.5
+    assert summary["evaluation"] and all(r["win"] + r["draw"] + r["loss"] == pytest.approx(1, abs=1e-3)
+                                         for r in summary["evaluation"])

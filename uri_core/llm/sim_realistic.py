@@ -37,7 +37,7 @@ Slip = Callable[[dict[str, Any], random.Random], dict[str, Any]]
 class Written:
     text: str
     finish_reason: str  # "stop", or "length" where the answer was cut at max_tokens
-    deviations: tuple[str, ...]  # those that changed the answer, in REALISTIC_DEVIATIONS order
+    deviations: tuple[str, ...]  # those that changed the answer (a cut: that cut it), in REALISTIC_DEVIATIONS order
 
     @property
     def content_deviated(self) -> bool:
@@ -107,6 +107,6 @@ def write(answer: dict[str, Any], role: str, drawn: set[str], rng: random.Random
         text = "<think>\n" + (_RAMBLE * (ramble // len(_RAMBLE) + 1))[:ramble] + "\n</think>\n" + text
         if max_tokens and len(text) > max_tokens * CHARS_PER_TOKEN:
             text, finish = text[: max_tokens * CHARS_PER_TOKEN], "length"
-        applied.append("cut")
+            applied.append("cut")
     order = {d: i for i, d in enumerate(REALISTIC_DEVIATIONS)}
     return Written(text, finish, tuple(sorted(applied, key=order.__getitem__)))
