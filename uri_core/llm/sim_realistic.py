@@ -29,6 +29,7 @@ _THINK = ("<think>\nThe knowledge above decides this. In code it reads:\n```pyth
           "    answer = {'decided': True}\n```\nSo I write the answer in the required JSON format.\n</think>\n")
 _RAMBLE = "Let me weigh every piece of the knowledge once more against the state before I answer. "
 CHARS_PER_TOKEN = 4  # the simulator's token count (uri_core.llm.sim.count_tokens)
+SIM_FAULT = "sim_fault"  # what the simulator injected (uri_core.rehearse.rollout.sim_fault)
 
 Slip = Callable[[dict[str, Any], random.Random], dict[str, Any]]
 
@@ -62,9 +63,11 @@ def first_room(role: str) -> int:
 
 
 def _capitalised(answer: dict[str, Any]) -> dict[str, Any]:
+    """Keys and one-word values capitalised; the simulator's own record `sim_fault` (no model writes it) kept."""
     def word(v: Any) -> Any:
         return v.capitalize() if isinstance(v, str) and v.isalpha() and v.islower() else v
-    return {k[:1].upper() + k[1:]: word(v) for k, v in answer.items()}
+    return {k if k == SIM_FAULT else k[:1].upper() + k[1:]: v if k == SIM_FAULT else word(v)
+            for k, v in answer.items()}
 
 
 def write(answer: dict[str, Any], role: str, drawn: set[str], rng: random.Random, settings: RealisticSettings,
