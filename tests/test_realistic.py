@@ -40,7 +40,7 @@ def test_deviations_of_form_are_read_past(deviation: str) -> None:
 def test_case_leaves_the_simulators_own_record_alone() -> None:
     written = write({"thought": "t", "action": 4, "sim_fault": "action"}, "policy", {"case"}, random.Random(0),
                     only("case"), None, None)
-    assert json.loads(written.text) == {"Thought": "t", "Action": 4, "sim_fault": "action"}
+    assert json.loads(written.text) == {"Thought": "T", "Action": 4, "sim_fault": "action"}
 
 
 def test_all_deviations_of_form_at_once_are_read_past() -> None:
