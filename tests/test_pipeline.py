@@ -37,6 +37,19 @@ def test_summary_has_the_evaluation_table(summary: dict[str, Any]) -> None:
     assert any(r["policy"].startswith("uri") for r in rows) and any("behaviour" in r["policy"] for r in rows)
 
 
+def test_the_estimate_is_within_twenty_percent_of_the_run(summary: dict[str, Any]) -> None:
+    """Calls, prompt and completion tokens per (stage, role) of the tiny run against uri estimate's, for every
+    role the run called at least 30 times (a handful of calls, scope's 4, is no measure of a ratio)."""
+    rows = summary["estimate_vs_actual"]
+    assert {(r["stage"], r["role"]) for r in rows} >= {("rehearse", "policy"), ("evaluate", "agent"),
+                                                      ("evaluate", "policy")}
+    checked = [r for r in rows if r["calls"] >= 30]
+    assert len(checked) >= 5
+    for r in checked:
+        for field in ("calls", "prompt_tokens", "completion_tokens"):
+            assert 0.8 <= r[f"{field}_ratio"] <= 1.2, (r["stage"], r["role"], field, r)
+
+
 def test_summary_has_every_stages_figures(summary: dict[str, Any], tiny_run: dict[str, Any]) -> None:
     stages = summary["stages"]
     assert set(stages) == {"understand", "rehearse", "introspect", "evaluate"}

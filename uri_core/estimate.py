@@ -35,7 +35,7 @@ from uri_core.domain import Domain, Opponent
 from uri_core.llm.pricing import count_prompt_tokens, count_text_tokens, price
 from uri_core.schemas import KINDS
 from uri_core.settings import Settings
-from uri_core.understand.ingest import ingest
+from uri_core.understand.ingest import ingest, spread
 
 ESTIMATED = (("understand", "extract"), ("understand", "aggregate"), ("rehearse", "scope"),
              ("rehearse", "instantiate"), ("rehearse", "policy"), ("rehearse", "dynamics"), ("rehearse", "reward"),
@@ -248,9 +248,7 @@ def estimate(settings: Settings, domain: Domain, assumptions: Assumptions | None
         return settings.role(role, domain.name).model or ""
 
     # ---------------------------------------------------------------- understand: extract
-    segments = ingest(domain.book_path(), max_chars=u.max_segment_chars)
-    if u.max_segments is not None:
-        segments = segments[:u.max_segments]
+    segments = spread(ingest(domain.book_path(), max_chars=u.max_segment_chars), u.max_segments)
     bound = u.max_more_text + 1
     for kind in KINDS:
         for i in range(len(segments)):
