@@ -58,6 +58,16 @@ def test_a_cut_answer_stops_at_the_first_ceiling_and_is_whole_with_twice_the_roo
     whole = write(answer, "reward", {"cut"}, random.Random(2), only("cut"), None, 2 * room)
     assert whole.finish_reason == "stop" and parse_answer_extras(whole.text, RewardAnswer)[0].reward == 1.0
     assert first_room("dynamics_reward") == first_room("dynamics")
+    # a long answer (an instantiated code near the ceiling) is cut too, and whole with twice the room
+    long = {"thought": "x", "code": "y" * (room * 4)}
+    cut = write(long, "reward", {"cut"}, random.Random(3), only("cut"), None, room)
+    whole = write(long, "reward", {"cut"}, random.Random(3), only("cut"), None, 2 * room)
+    assert cut.finish_reason == "length" and whole.finish_reason == "stop"
+    for seed in range(50):
+        for size in (10, room, 3 * room):
+            answer = {"thought": "x", "code": "y" * (size * 4)}
+            assert write(answer, "reward", {"cut"}, random.Random(seed), only("cut"), None,
+                         max(2 * room, 2 * size)).finish_reason == "stop"
 
 
 def test_content_deviations_change_what_the_answer_says() -> None:

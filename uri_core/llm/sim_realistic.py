@@ -105,8 +105,10 @@ def write(answer: dict[str, Any], role: str, drawn: set[str], rng: random.Random
         applied.append("think")
     finish = "stop"
     if "cut" in drawn:
-        # reasoning that runs on past the first ask's ceiling: cut there, whole with twice the room
-        ramble = math.ceil(rng.uniform(1.05, 1.5) * first_room(role)) * CHARS_PER_TOKEN
+        # reasoning that runs on, reasoning and answer together past the first ask's ceiling: cut there, whole
+        # with twice the room
+        total = max(math.ceil(rng.uniform(1.05, 1.5) * first_room(role)) * CHARS_PER_TOKEN, len(text) + 100)
+        ramble = max(0, total - len(text) - len("<think>\n\n</think>\n"))
         text = "<think>\n" + (_RAMBLE * (ramble // len(_RAMBLE) + 1))[:ramble] + "\n</think>\n" + text
         if max_tokens and len(text) > max_tokens * CHARS_PER_TOKEN:
             text, finish = text[: max_tokens * CHARS_PER_TOKEN], "length"
