@@ -1,6 +1,8 @@
 """Measure a game's estimate assumptions (uri_core.estimate.Assumptions) on one finished run's workspace.
 
-    python benchmarks/estimate_assumptions.py WORKSPACE --preset demo [--seed 1] > envs/<game>/estimate.yaml
+    python benchmarks/estimate_assumptions.py WORKSPACE --preset demo [--seed 1] [--key default]
+
+prints the assumptions under the preset's key, to go into envs/<game>/estimate.yaml.
 
 What the answers decided is read from the run: pieces per segment and their size (the knowledge table), the
 share of extract answers "none" (the response cache), extract and scope answer sizes, re-asks per role (the
@@ -115,11 +117,12 @@ def main() -> None:
     parser.add_argument("workspace", type=Path)
     parser.add_argument("--preset", default="demo")
     parser.add_argument("--seed", type=int, default=0, help="the run's seed")
+    parser.add_argument("--key", default=None, help="the preset key in estimate.yaml (default: --preset)")
     args = parser.parse_args()
     out = measure(args.workspace, args.preset, args.seed)
     print(f"# measured by benchmarks/estimate_assumptions.py on {args.workspace} (preset {args.preset}, "
           f"seed {args.seed})")
-    yaml.safe_dump(out, sys.stdout, sort_keys=False)
+    yaml.safe_dump({args.key or args.preset: out}, sys.stdout, sort_keys=False)
 
 
 if __name__ == "__main__":

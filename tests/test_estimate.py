@@ -182,10 +182,10 @@ def test_cli_estimate_uses_the_games_own_preset(clean_env: Path) -> None:
 
 
 def test_the_games_own_assumptions_under_the_callers(ttt) -> None:
-    own = ttt.estimate_assumptions()
-    a = resolve(ttt, None)
+    own = ttt.estimate_assumptions("demo")
+    a = resolve(ttt, None, "demo")
     assert a.piece_tokens == own["piece_tokens"] and a.none_rate == own["none_rate"]
-    mine = resolve(ttt, Assumptions(none_rate=0.9, reask_rate={"policy": 0.5}))
+    mine = resolve(ttt, Assumptions(none_rate=0.9, reask_rate={"policy": 0.5}), "demo")
     assert mine.none_rate == 0.9 and mine.reask_rate["policy"] == 0.5
     assert mine.reask_rate["dynamics"] == own["reask_rate"]["dynamics"]  # the rest of the dict stays the game's
     assert mine.piece_tokens == own["piece_tokens"]

@@ -156,9 +156,9 @@ class Domain(ABC):
         env.close()
         return states
 
-    def estimate_assumptions(self) -> dict[str, Any]:
-        """The game's own values of uri_core.estimate.Assumptions (what a model's answers decide: pieces per
-        paragraph, their size, thoughts, re-asks), measured on its runs; {} keeps the generic defaults."""
+    def estimate_assumptions(self, preset: str) -> dict[str, Any]:
+        """The game's own values of uri_core.estimate.Assumptions for a preset (what a model's answers decide:
+        pieces per paragraph, their size, thoughts, re-asks), measured on its runs; {} keeps the generic ones."""
         return {}
 
     def ablation_books(self) -> dict[str, Path]:

@@ -16,8 +16,8 @@ of the game; completion tokens from the answer's JSON written with the game's ow
 action, a reward) plus a thought, and from the knowledge's size for extraction, scopes and instantiated code.
 What the model's answers decide (how many pieces a paragraph yields and how long they are, how long its
 thoughts are, how often it is asked again, how often evaluation repeats a request already answered) is in
-Assumptions: generic defaults, over which a game states its own (Domain.estimate_assumptions, measured on
-its simulated runs), under what the caller sets.
+Assumptions: generic defaults, over which a game states its own per preset (Domain.estimate_assumptions,
+measured on its simulated runs), under what the caller sets.
 """
 
 from __future__ import annotations
@@ -101,10 +101,10 @@ class Estimate(BaseModel):
     assumptions: Assumptions
 
 
-def resolve(domain: Domain, given: Assumptions | None) -> Assumptions:
-    """The defaults, under the game's own assumptions, under the fields the caller set."""
+def resolve(domain: Domain, given: Assumptions | None, preset: str = "paper") -> Assumptions:
+    """The defaults, under the game's own assumptions for the preset, under the fields the caller set."""
     base = Assumptions().model_dump()
-    for key, value in domain.estimate_assumptions().items():
+    for key, value in domain.estimate_assumptions(preset).items():
         base[key] = {**base[key], **value} if isinstance(base.get(key), dict) else value
     if given is not None:
         for key in given.model_fields_set:
@@ -232,7 +232,7 @@ def _opponent_kinds(domain: Domain, names: list[str], passages: list[str]) -> di
 
 
 def estimate(settings: Settings, domain: Domain, assumptions: Assumptions | None = None) -> Estimate:
-    a = resolve(domain, assumptions)
+    a = resolve(domain, assumptions, settings.preset)
     u, rh, ev = settings.understand, settings.rehearse, settings.evaluate
     info = domain.sim_info
     rows: dict[tuple[str, str], dict[str, float]] = {key: {"calls": 0.0, "prompt": 0.0, "completion": 0.0}

@@ -60,10 +60,11 @@ class FootballDomain(Domain):
     def sim_info(self) -> SimInfo:
         return SimInfo.load(_HERE / "sim_info.yaml")
 
-    def estimate_assumptions(self) -> dict[str, Any]:
+    def estimate_assumptions(self, preset: str) -> dict[str, Any]:
         import yaml
 
-        return yaml.safe_load((_HERE / "estimate.yaml").read_text(encoding="utf-8"))
+        measured = yaml.safe_load((_HERE / "estimate.yaml").read_text(encoding="utf-8"))
+        return measured.get(preset) or measured["default"]
 
     def book_path(self) -> Path:
         return _HERE / "book"

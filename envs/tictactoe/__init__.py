@@ -35,10 +35,11 @@ class TicTacToeDomain(Domain):
     def book_path(self) -> Path:
         return _HERE / "book" / "tictactoe.md"
 
-    def estimate_assumptions(self) -> dict[str, Any]:
+    def estimate_assumptions(self, preset: str) -> dict[str, Any]:
         import yaml
 
-        return yaml.safe_load((_HERE / "estimate.yaml").read_text(encoding="utf-8"))
+        measured = yaml.safe_load((_HERE / "estimate.yaml").read_text(encoding="utf-8"))
+        return measured.get(preset) or measured["default"]
 
     def ablation_books(self) -> dict[str, Path]:
         folder = _HERE / "ablation"

@@ -1,33 +1,35 @@
-# What the simulated provider's answers decide for Tic-Tac-Toe, for uri estimate (uri_core.estimate.Assumptions).
-# Measured by benchmarks/estimate_assumptions.py on a demo run of main (seed 0, 20:24); to be measured again on seed 1.
-none_rate: 0.611
-pieces_per_segment:
-  policy: 0.2778
-  dynamics: 0.2037
-  reward: 0.037
-grouped_share: 0.0
-piece_tokens:
-  policy: 112.1
-  dynamics: 66.2
-  reward: 154.0
-extract_tokens: 82.1
-scope_tokens: 57.1
-reask_rate:
-  extract: 0.0
-  aggregate: 0.0
-  scope: 0.0
-  instantiate: 0.0
-  policy: 0.0201
-  dynamics: 0.06
-  reward: 0.0
-  agent: 0.1144
-thought_tokens:
-  policy: 6.6
-  dynamics: 16.6
-  reward: 7.1
-  agent: 14.8
-  instantiate: 0.0
-  aggregate: 40.0
-code_share: 0.858
-agent_sent_share: 0.1628
-behaviour_sent_share: 0.8351
+# What the simulated provider's answers decide for Tic-Tac-Toe, for uri estimate (uri_core.estimate.Assumptions),
+# per preset (`default` for any other). Measured by benchmarks/estimate_assumptions.py on a demo run of main
+# (seed 0, 20:24); to be measured again on seed 1.
+default:
+  none_rate: 0.611
+  pieces_per_segment:
+    policy: 0.2778
+    dynamics: 0.2037
+    reward: 0.037
+  grouped_share: 0.0
+  piece_tokens:
+    policy: 112.1
+    dynamics: 66.2
+    reward: 154.0
+  extract_tokens: 82.1
+  scope_tokens: 57.1
+  reask_rate:
+    extract: 0.0
+    aggregate: 0.0
+    scope: 0.0
+    instantiate: 0.0
+    policy: 0.0201
+    dynamics: 0.06
+    reward: 0.0
+    agent: 0.1144
+  thought_tokens:
+    policy: 6.6
+    dynamics: 16.6
+    reward: 7.1
+    agent: 14.8
+    instantiate: 0.0
+    aggregate: 40.0
+  code_share: 0.858
+  agent_sent_share: 0.1628
+  behaviour_sent_share: 0.8351
