@@ -148,6 +148,11 @@ class Domain(ABC):
         PostProcessObs)."""
         return proposed
 
+    def next_state_answer(self, state: dict[str, Any], next_state: dict[str, Any]) -> dict[str, Any]:
+        """What a dynamics answer writes of `next_state` (reached from `state`): the inverse of
+        complete_next_state, by default the whole state."""
+        return next_state
+
     # ------------------------------------------------ the imaginary MDP
     @abstractmethod
     def initial_states(self, n: int, seed: int) -> list[dict[str, Any]]: ...
@@ -228,6 +233,11 @@ class Domain(ABC):
                 done = terminated or truncated
         env.close()
         return states
+
+    def estimate_assumptions(self, preset: str) -> dict[str, Any]:
+        """The game's own values of uri_core.estimate.Assumptions for a preset (what a model's answers decide:
+        pieces per paragraph, their size, thoughts, re-asks), measured on its runs; {} keeps the generic ones."""
+        return {}
 
     def ablation_books(self) -> dict[str, Path]:
         """Other books the book ablation learns from (name -> file), beside the game's book and no book."""

@@ -60,6 +60,12 @@ class FootballDomain(Domain):
     def sim_info(self) -> SimInfo:
         return SimInfo.load(_HERE / "sim_info.yaml")
 
+    def estimate_assumptions(self, preset: str) -> dict[str, Any]:
+        import yaml
+
+        measured = yaml.safe_load((_HERE / "estimate.yaml").read_text(encoding="utf-8"))
+        return measured.get(preset) or measured["default"]
+
     def book_path(self) -> Path:
         return _HERE / "book"
 
@@ -75,6 +81,10 @@ class FootballDomain(Domain):
     def complete_next_state(self, state: dict[str, Any], action: int, proposed: dict[str, Any]) -> dict[str, Any]:
         from envs.football.post_process import complete
         return complete(state, int(action), proposed)
+
+    def next_state_answer(self, state: dict[str, Any], next_state: dict[str, Any]) -> dict[str, Any]:
+        from envs.football.post_process import key_fields
+        return key_fields(next_state, state["active_player"])
 
     def initial_states(self, n: int, seed: int) -> list[dict[str, Any]]:
         """`n` states drawn (with replacement beyond the stored count) from the rule-based AI's matches

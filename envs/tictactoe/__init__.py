@@ -37,6 +37,12 @@ class TicTacToeDomain(Domain):
     def book_path(self) -> Path:
         return _HERE / "book" / "tictactoe.md"
 
+    def estimate_assumptions(self, preset: str) -> dict[str, Any]:
+        import yaml
+
+        measured = yaml.safe_load((_HERE / "estimate.yaml").read_text(encoding="utf-8"))
+        return measured.get(preset) or measured["default"]
+
     def ablation_books(self) -> dict[str, Path]:
         folder = _HERE / "ablation"
         return {"without strategy": folder / "no_strategy.md", "contrarian": folder / "contrarian.md",

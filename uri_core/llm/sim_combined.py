@@ -26,6 +26,8 @@ COMBINED_ROLE = "dynamics_reward"
 class WithCombinedRole:
     def __init__(self, responder: SimResponder, domain: Domain) -> None:
         self.responder, self.domain = responder, domain
+        # the realistic mode's state-format slips are the game's (uri_core.llm.sim_realistic)
+        self.slip_state = getattr(responder, "slip_state", None)
 
     def next_observation(self, sections: dict[str, str], proposed: Any) -> str:
         """The next state of the dynamics part as the game writes it; its JSON where the game cannot make one."""
