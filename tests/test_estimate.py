@@ -210,11 +210,12 @@ def test_evaluation_counts_the_llm_opponents_and_the_behaviour_policy(clean_env:
 
 
 def test_answer_sizes_are_the_games_own(clean_env: Path, ttt) -> None:
-    """A football dynamics answer writes a whole state (hundreds of tokens); a Tic-Tac-Toe one a few dozen."""
+    """A football dynamics answer writes its six key fields (the game completes the rest: a whole state would be
+    hundreds of tokens); a Tic-Tac-Toe one its board."""
     football = load_domain("football")
     zero = Assumptions(episode_steps=5, thought_tokens={r: 0.0 for r in ("policy", "dynamics", "reward")})
     f = _by_role(estimate(Settings(preset="tiny"), football, zero))
     t = _by_role(estimate(Settings(preset="tiny"), ttt, zero))
     per_call = {name: est["dynamics"].completion_tokens / est["dynamics"].calls for name, est in (("f", f), ("t", t))}
-    assert per_call["f"] > 400 and per_call["t"] < 40
+    assert 30 < per_call["f"] < 150 and per_call["t"] < 40
     assert f["reward"].completion_tokens / f["reward"].calls < 20
