@@ -21,6 +21,8 @@ nav:
       - Real LLMs: models.md
       - Prefect, schedules and resuming: prefect.md
       - What the prompts hold: prompts.md
+      - The estimate: estimate.md
+      - Realistic answers: realistic-answers.md
       - Beyond one machine: scale-out.md
   - Games:
       - Google Research Football: football.md
