@@ -6,7 +6,10 @@ simulated reader read (sentences read / not read, statements per kind) and the n
 checkpoint and of the behaviour policy the data came from against each opponent (minimax: the loss rate).
 With --report it prints an earlier run's table instead of running again.
 
-With --reading it prints only what the reader reads of each book, the blind paraphrases included.
+With --reading it prints only what the reader reads of each book, the blind paraphrases included. A blind
+paraphrase with labels (`envs/<game>/ablation/blind/labels/<name>.labels.txt`, its instruction sentences:
+those that state a move, a rule or a score, labelled by someone who never saw the reader) also gets how many
+of those the reader read. With --unread it prints, below the table, each book's labelled sentences not read.
 
 Run: python benchmarks/book_ablation.py [--domain tictactoe] [--workspace runs/book-ablation] [--report | --reading]
 """
@@ -21,7 +24,7 @@ from pathlib import Path
 
 from flows.ablate import NO_BOOK, book_variants, run_book_ablations
 from uri_core.domain import load_domain
-from uri_core.sim.report import reading_report
+from uri_core.sim.report import load_labels, reading_report
 from uri_core.understand.ingest import ingest
 
 
@@ -36,10 +39,18 @@ def reading_rows(domain: str) -> list[dict]:
     books |= {f"blind: {path.stem}": path for path in sorted(blind.glob("*.md")) if path.name != "HOW.md"}
     rows = []
     for name, path in books.items():
-        report = reading_report(grammar, [s.text for s in ingest(path)])
+        labels_file = path.parent / "labels" / f"{path.stem}.labels.txt"
+        labels = load_labels(labels_file) if labels_file.is_file() else None
+        report = reading_report(grammar, [s.text for s in ingest(path)], examples=1000, labels=labels)
         rows.append({"book": name, **{k: report[k] for k in ("sentences", "read", "not_read")},
-                     **report["statements"]})
+                     **report["statements"], "instructions": report.get("instructions"),
+                     "instructions_read": report.get("instructions_read"),
+                     "unread_instructions": report.get("unread_instructions", [])})
     return rows
+
+
+def _share(part: int | None, whole: int | None) -> str:
+    return f"{part}/{whole} ({part / whole:.0%})" if part is not None and whole else ""
 
 
 def table(rows: list[dict]) -> str:
@@ -63,14 +74,20 @@ def main() -> None:
     parser.add_argument("--workspace", default="runs/book-ablation")
     parser.add_argument("--report", action="store_true", help="print the last run's table, do not run")
     parser.add_argument("--reading", action="store_true", help="print only what the reader reads of each book")
+    parser.add_argument("--unread", action="store_true", help="with --reading: list the labelled sentences not read")
     args = parser.parse_args()
     print("## What the reader read\n")
     rows = reading_rows(args.domain)
-    print("| book | sentences | read | not read | policy | dynamics | reward |\n|---|---|---|---|---|---|---|")
+    print("| book | sentences read | instruction sentences read | policy | dynamics | reward |\n"
+          "|---|---|---|---|---|---|")
     for r in rows:
-        print(f"| {r['book']} | {r['sentences']} | {r['read']} | {r['not_read']} | {r['policy']} | "
-              f"{r['dynamics']} | {r['reward']} |")
+        print(f"| {r['book']} | {_share(r['read'], r['sentences'])} | "
+              f"{_share(r['instructions_read'], r['instructions'])} | {r['policy']} | {r['dynamics']} | {r['reward']} |")
     if args.reading:
+        for r in rows if args.unread else []:
+            if r["unread_instructions"]:
+                print(f"\n### {r['book']}: instruction sentences not read\n")
+                print("\n".join(f"- {s}" for s in r["unread_instructions"]))
         return
     started = time.perf_counter()
     if args.report:

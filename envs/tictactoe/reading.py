@@ -102,43 +102,53 @@ LEXICON: tuple[tuple[str, str], ...] = (
      r"|(?:the )?(?:board|grid) is (?:still )?(?:empty|blank|clear)|no marks? (?:are |is )?on the (?:board|grid)"
      r"|nobody has (?:moved|played)(?: yet)?|(?:before|when) anyone has (?:moved|played)"
      r"|(?:the )?(?:start|beginning|outset) of (?:the |a )?game|at the start|the opening", "EMPTY_BOARD"),
-    # verbs
-    (r"complet(?:e|es|ed|ing)|finish(?:es|ed|ing)?|fill(?:s|ed|ing)?(?: in| up)?|close(?:s|d)? out|line up|get three"
-     r"|make three", "COMPLETE"),
-    (r"block(?:s|ed|ing)?|stop(?:s|ped|ping)?|den(?:y|ies|ied|ying)|prevent(?:s|ed|ing)?|thwart(?:s|ed|ing)?"
-     r"|foil(?:s|ed|ing)?|parr(?:y|ies|ied|ying)|cut(?:s|ting)? off|defend(?:s|ed|ing)? against|neutrali[sz](?:e|es|ed|ing)"
-     r"|spoil(?:s|ed|ing)?|break(?:s|ing)? up|refut(?:e|es|ed|ing)|plug(?:s|ged|ging)?"
-     r"|shut(?:s|ting)? down|head(?:s|ed|ing)? off", "BLOCK"),
-    (r"tak(?:e|es|en|ing)|took|play(?:s|ed|ing)?|plac(?:e|es|ed|ing)|put(?:s|ting)?|occup(?:y|ies|ied|ying)"
-     r"|claim(?:s|ed|ing)?|grab(?:s|bed|bing)?|seiz(?:e|es|ed|ing)|choos(?:e|es|ing)|chose|pick(?:s|ed|ing)?"
-     r"|go(?:es)? (?:for|in|into|to)|went (?:for|in|into|to)|mov(?:e|es|ed|ing) (?:in|into|to)"
+    # verbs: the single words are CONCEPTS' seeds; these are the phrases
+    (r"close(?:s|d)? out|line up|get three|make three", "COMPLETE"),
+    (r"cut(?:s|ting)? off|defend(?:s|ed|ing)? against|break(?:s|ing)? up|shut(?:s|ting)? down|head(?:s|ed|ing)? off",
+     "BLOCK"),
+    (r"go(?:es)? (?:for|in|into|to)|went (?:for|in|into|to)|mov(?:e|es|ed|ing) (?:in|into|to)"
      r"|start(?:s|ed|ing)? (?:in|at|with|on|by taking)|open(?:s|ed|ing)? (?:in|at|with|on)"
      r"|answer(?:s|ed|ing)? (?:in|at|on)|respond(?:s|ed|ing)? (?:in|at|on)|repl(?:y|ies|ied|ying) (?:in|at|on)"
-     r"|secur(?:e|es|ed|ing)|look(?:s|ed|ing)? for|aim(?:s|ed|ing)? for|go(?:es|ing)? after|prefer(?:s|red|ring)?"
-     r"|favou?r(?:s|ed|ing)?|captur(?:e|es|ed|ing)|mark(?:s|ed|ing)? (?:the|a|an)|us(?:e|es|ed|ing) (?:the|a|an)", "TAKE"),
-    (r"creat(?:e|es|ed|ing)|mak(?:e|es|ing)|made|set(?:s|ting)? up|build(?:s|ing)?|built|form(?:s|ed|ing)?"
-     r"|engineer(?:s|ed|ing)?|arrang(?:e|es|ed|ing)|prepar(?:e|es|ed|ing)|generat(?:e|es|ed|ing)|produc(?:e|es|ed|ing)"
-     r"|threaten(?:s|ed|ing)?(?: to)?|get(?:s|ting)?|got", "CREATE"),
-    (r"leav(?:e|es|ing)|left|giv(?:e|es|en|ing)|gave|allow(?:s|ed|ing)?|let(?:s|ting)?|hand(?:s|ed|ing)?"
-     r"|offer(?:s|ed|ing)?|present(?:s|ed|ing)?|permit(?:s|ted|ting)?|open(?:s|ed|ing)? up", "LEAVE"),
-    (r"hold(?:s|ing)?|held|has|have|having|own(?:s|ed|ing)|controls?|is in|are in|sits? in|already (?:has|holds|took)",
-     "HOLD"),
+     r"|look(?:s|ed|ing)? for|aim(?:s|ed|ing)? for|go(?:es|ing)? after|mark(?:s|ed|ing)? (?:the|a|an)"
+     r"|us(?:e|es|ed|ing) (?:the|a|an)", "TAKE"),
+    (r"set(?:s|ting)? up|threaten(?:s|ed|ing)? to", "CREATE"),
+    (r"open(?:s|ed|ing)? up", "LEAVE"),
+    (r"is in|are in|sits? in|already (?:has|holds|took)", "HOLD"),
     (r"(?:is|are|remains?|stays?|still) (?:empty|free|open|available|vacant|unoccupied|untaken|unclaimed)"
      r"|empty|free|vacant|unoccupied|untaken|available", "IS_EMPTY"),
     (r"(?:is|are|has been|have been) (?:already )?(?:taken|occupied|filled|gone|used|blocked)|already (?:taken|occupied)"
      r"|no longer (?:free|empty|available)", "IS_TAKEN"),
-    (r"ends?|ended|ending|is over|game over|finish(?:es|ed)? the game|conclude(?:s|d)?|terminates?|stops? the game", "END"),
-    (r"take turns|taking turns|alternate|alternating|in turn|turn passes|moves? first|goes? first|plays? first|starts?",
-     "TURNS"),
-    (r"repl(?:y|ies)|responses?|expect(?:s|ing)?|count on|reckon with|picture", "REPLY"),
-    (r"answer(?:s|ed|ing)?|respond(?:s|ed|ing)?(?: to)?|counter(?:s|ed|ing)?|meet(?:s|ing)?", "ANSWER"),
+    (r"is over|game over|finish(?:es|ed)? the game|stops? the game", "END"),
+    (r"take turns|taking turns|in turn|turn passes|moves? first|goes? first|plays? first|starts?", "TURNS"),
+    (r"count on|reckon with", "REPLY"),
+    (r"respond(?:s|ed|ing)? to", "ANSWER"),
     (r"neutral|quiet|ordinary|normal|any other|every other|all other|other moves?|everything else|anything else",
      "NEUTRAL"),
-    (r"rewards?|rewarded|scores?|scored|scoring|points?|earns?|earned|worth|penalt(?:y|ies)|penali[sz]ed|punish(?:ed|es)?"
-     r"|costs?|value|valued", "REWARD"),
     (r"(?:(?:first|second|third|fourth|fifth|next|last|own|one) )?(?:mark|marks|symbol|symbols|piece|pieces)", "MARK"),
     *_values(),
 )
+
+# Concepts by their seeds (uri_core/sim/wordnet.py): words in any inflection, and WordNet senses for their
+# synonyms; a phrase of LEXICON that matches comes first.
+CONCEPTS: dict[str, tuple[str, ...]] = {
+    "OPP": ("adversary.n.01", "rival", "enemy", "foe"),
+    "CENTRE": ("center.n.04",),
+    "DRAW": ("draw.n.03", "stalemate"),
+    "THREAT": ("menace.n.01",),
+    "COMPLETE": ("complete.v.01", "fill", "fill in", "fill up"),
+    "BLOCK": ("block", "stop.v.03", "deny", "prevent", "thwart", "foil", "parry", "neutralise", "neutralize", "spoil",
+              "refute", "plug"),
+    "TAKE": ("take", "choose.v.01", "play", "place", "put", "occupy", "claim", "grab", "seize", "pick", "secure",
+             "prefer", "favour", "favor", "capture"),
+    "CREATE": ("make.v.03", "build", "form", "engineer", "arrange", "prepare", "generate", "produce", "threaten", "get"),
+    "LEAVE": ("leave", "let.v.01", "give", "hand", "offer", "present"),
+    "HOLD": ("hold", "have", "own", "control"),
+    "END": ("end", "conclude", "terminate"),
+    "TURNS": ("alternate",),
+    "REPLY": ("reply", "response", "expect", "picture"),
+    "ANSWER": ("answer", "respond", "counter", "meet"),
+    "REWARD": ("reward", "score", "point", "earn", "worth", "penalty", "penalise", "penalize", "punish", "cost", "value"),
+}
 
 _TARGETS = ("CENTRE", "CORNER", "EDGE", "OPPOSITE_CORNER", "CELL_NUMBER", "ANY_CELL", "CROSSING", "THAT_CELL",
             "FORK", "THREAT", "LINE3", "LINE", "WIN", "LOSS")
@@ -317,6 +327,7 @@ def _instruction(main: list[Token]) -> bool:
 
 class TicTacToeGrammar:
     lexicon = LEXICON
+    concepts = CONCEPTS
 
     # ------------------------------------------------------------------ targets and conditions as code
     @staticmethod

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 from uri_core.sim.rules import LAST
+from uri_core.sim.wordnet import Concepts
 
 # ------------------------------------------------------------------------------------------- the words
 # Each entry: a regular expression over lower-case text (word boundaries added) and its concept.
@@ -147,7 +148,11 @@ class Statement:
 
 
 class Grammar(Protocol):
-    """A game's part of the reader: its words, and how a clause of them becomes statements."""
+    """A game's part of the reader: its words, and how a clause of them becomes statements.
+
+    `lexicon` holds (regular expression, concept) pairs for the game's phrases; `concepts` (optional) maps a
+    concept to its seeds, words or WordNet senses (see uri_core/sim/wordnet.py), matched in any inflection
+    where no phrase of the lexicon matched."""
 
     lexicon: Sequence[tuple[str, str]]
 
@@ -185,8 +190,32 @@ def sentences(text: str) -> list[str]:
     return [s for paragraph in paragraphs(text) for s in paragraph]
 
 
-def tokens(text: str, lexicon: tuple[tuple[str, str], ...]) -> list[Token]:
-    """Words and phrases as tokens: the longest lexicon phrase wins, the game's phrases before English ones."""
+@functools.lru_cache(maxsize=16)
+def concepts_of(seeds: tuple[tuple[str, tuple[str, ...]], ...]) -> Concepts:
+    return Concepts(dict(seeds))
+
+
+def grammar_concepts(grammar: Grammar) -> Concepts | None:
+    seeds = getattr(grammar, "concepts", None)
+    return concepts_of(tuple((k, tuple(v)) for k, v in seeds.items())) if seeds else None
+
+
+def _words(text: str, concepts: Concepts | None) -> list[Token]:
+    found = _WORD.findall(text)
+    if concepts is None:
+        return [Token(w) for w in found]
+    out: list[Token] = []
+    pos = 0
+    for start, stop, concept in concepts.match(found):
+        out += [Token(w) for w in found[pos:start]]
+        out.append(Token(" ".join(found[start:stop]), concept))
+        pos = stop
+    return out + [Token(w) for w in found[pos:]]
+
+
+def tokens(text: str, lexicon: tuple[tuple[str, str], ...], concepts: Concepts | None = None) -> list[Token]:
+    """Words and phrases as tokens: the longest lexicon phrase wins, the game's phrases before English ones;
+    between them, the game's concepts by the words' base forms."""
     low = normalise(text)
     spans: list[tuple[int, int, str]] = []
     for rank, (regex, concept) in enumerate(_compile(lexicon)):
@@ -203,11 +232,10 @@ def tokens(text: str, lexicon: tuple[tuple[str, str], ...]) -> list[Token]:
     out: list[Token] = []
     pos = 0
     for start, stop, concept in chosen:
-        out += [Token(w) for w in _WORD.findall(low[pos:start])]
+        out += _words(low[pos:start], concepts)
         out.append(Token(low[start:stop], concept))
         pos = stop
-    out += [Token(w) for w in _WORD.findall(low[pos:])]
-    return out
+    return out + _words(low[pos:], concepts)
 
 
 def _split_off(part: list[Token], concept: str) -> tuple[list[Token], list[Token]]:
@@ -266,8 +294,9 @@ def _rank(toks: list[Token], previous_rank: int | None) -> tuple[list[Token], in
     return kept, rank
 
 
-def clause(text: str, sentence: int, lexicon: tuple[tuple[str, str], ...], previous_rank: int | None) -> Clause | None:
-    toks = tokens(text, lexicon)
+def clause(text: str, sentence: int, lexicon: tuple[tuple[str, str], ...], previous_rank: int | None,
+           concepts: Concepts | None = None) -> Clause | None:
+    toks = tokens(text, lexicon, concepts)
     cut = next((i for i, tok in enumerate(toks) if tok.concept == "REASON"), None)
     if cut == 0:
         return None  # a reason or an example on its own
@@ -318,7 +347,7 @@ def _parts(sentence: str) -> list[tuple[str, str]]:
     return out
 
 
-def clauses(text: str, lexicon: Sequence[tuple[str, str]]) -> list[Clause]:
+def clauses(text: str, lexicon: Sequence[tuple[str, str]], concepts: Concepts | None = None) -> list[Clause]:
     """Every clause of every sentence of `text`, numbered by sentence and paragraph; "then" and "next" rank
     after the rank before them in the same paragraph."""
     lex = tuple(lexicon) + ENGLISH
@@ -330,7 +359,7 @@ def clauses(text: str, lexicon: Sequence[tuple[str, str]]) -> list[Clause]:
         for sentence in paragraph:
             before: Clause | None = None
             for separator, part in _parts(sentence):
-                c = clause(part, n, lex, previous)
+                c = clause(part, n, lex, previous, concepts)
                 if c is not None:
                     c.paragraph, c.joined, c.previous, c.earlier = p, separator, before, list(so_far)
                     out.append(c)
@@ -360,7 +389,7 @@ class Reading:
 def read(text: str, grammar: Grammar) -> Reading:
     found: list[Statement] = []
     read_ids: set[int] = set()
-    for c in clauses(text, grammar.lexicon):
+    for c in clauses(text, grammar.lexicon, grammar_concepts(grammar)):
         got = grammar.read(c)
         for statement in got:
             statement.paragraph = c.paragraph
