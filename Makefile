@@ -14,7 +14,10 @@ export HF_HUB_OFFLINE := 1
 setup: $(STAMP)
 
 # Idempotent: reruns only when the pins or the package metadata change.
+# WordNet 3.0 for the simulated reader (uri_core/sim/wordnet.py) is Debian's wordnet-base.
 $(STAMP): pyproject.toml constraints.txt
+	test -f /usr/share/wordnet/data.noun || test -n "$$URI_WORDNET" || \
+		(apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends wordnet-base)
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(PIP) install -q --upgrade pip wheel
 	$(PIP) install -q -c constraints.txt torch
