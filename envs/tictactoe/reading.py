@@ -63,7 +63,8 @@ LEXICON: tuple[tuple[str, str], ...] = (
     (r"weak|careless|random|inexperienced|casual|sloppy", "WEAK"),
     # cells
     (r"(?:the )?(?:diagonally )?opposite corner|the corner opposite|the far corner|the facing corner"
-     r"|the other end of the diagonal", "OPPOSITE_CORNER"),
+     r"|the other end of the diagonal|(?:the )?(?:corner|one|square|cell|box|spot) (?:diagonally )?(?:straight )?across"
+     r" from (?:it|that|that one|theirs|them|their corner|the other)", "OPPOSITE_CORNER"),
     (r"(?:the )?middle (?:row|column)|(?:the )?(?:top|bottom|first|last|third) (?:row|column)"
      r"|(?:the )?(?:left|right) column", "LINE"),
     (rf"(?:the )?middle of (?:a|an|the) (?:side|edge)|(?:the )?(?:edge|side|non-corner|middle-edge) {_CELL}"
@@ -106,10 +107,9 @@ LEXICON: tuple[tuple[str, str], ...] = (
     (r"close(?:s|d)? out|line up|get three|make three", "COMPLETE"),
     (r"cut(?:s|ting)? off|defend(?:s|ed|ing)? against|break(?:s|ing)? up|shut(?:s|ting)? down|head(?:s|ed|ing)? off",
      "BLOCK"),
-    (r"go(?:es)? (?:for|in|into|to)|went (?:for|in|into|to)|mov(?:e|es|ed|ing) (?:in|into|to)"
-     r"|start(?:s|ed|ing)? (?:in|at|with|on|by taking)|open(?:s|ed|ing)? (?:in|at|with|on)"
+    (r"start(?:s|ed|ing)? (?:in|at|with|on|by taking)|open(?:s|ed|ing)? (?:in|at|with|on)"
      r"|answer(?:s|ed|ing)? (?:in|at|on)|respond(?:s|ed|ing)? (?:in|at|on)|repl(?:y|ies|ied|ying) (?:in|at|on)"
-     r"|look(?:s|ed|ing)? for|aim(?:s|ed|ing)? for|go(?:es|ing)? after|mark(?:s|ed|ing)? (?:the|a|an)"
+     r"|mark(?:s|ed|ing)? (?:the|a|an)"
      r"|us(?:e|es|ed|ing) (?:the|a|an)", "TAKE"),
     (r"set(?:s|ting)? up|threaten(?:s|ed|ing)? to", "CREATE"),
     (r"open(?:s|ed|ing)? up", "LEAVE"),
@@ -139,7 +139,8 @@ CONCEPTS: dict[str, tuple[str, ...]] = {
     "BLOCK": ("block", "stop.v.03", "deny", "prevent", "thwart", "foil", "parry", "neutralise", "neutralize", "spoil",
               "refute", "plug"),
     "TAKE": ("take", "choose.v.01", "play", "place", "put", "occupy", "claim", "grab", "seize", "pick", "secure",
-             "prefer", "favour", "favor", "capture"),
+             "prefer", "favour", "favor", "capture", "go for", "go in", "go into", "go to", "go after", "move in",
+             "move into", "move to", "look for", "check for", "aim for", "hunt for", "search for"),
     "CREATE": ("make.v.03", "build", "form", "engineer", "arrange", "prepare", "generate", "produce", "threaten", "get"),
     "LEAVE": ("leave", "let.v.01", "give", "hand", "offer", "present"),
     "HOLD": ("hold", "have", "own", "control"),
@@ -160,6 +161,7 @@ _LIST_WORDS = {"or", "and", "a", "an", "the", "any", "empty", "free", "open", "e
 _LEAD_WORDS = {"always", "also", "just", "simply", "only", "please", "then", "now", "again", "still", "instead",
                "immediately", "first", "quickly", "rather", "ever", "and", "keep", "continue", "carry", "on", "go",
                "by", "all", "means"}
+_PRONOUNS = {"it", "that", "this", "which"}
 _CELL_GROUPS = {"CENTRE": "[CENTRE]", "CORNER": "CORNERS", "EDGE": "EDGES"}
 
 
@@ -588,6 +590,12 @@ class TicTacToeGrammar:
             test = self._move_test(clause.previous.words)
         else:
             test = self._move_test(subject)
+        before = clause.previous or (clause.earlier[-1] if clause.earlier else None)
+        if test is None and before is not None and any(t.text in _PRONOUNS for t in subject):
+            # "It scores +2.", "That's minus one.": the move the sentence before describes, if it singles one out
+            test = self._move_test(before.words)
+            if test == "action in empty_cells(board)":
+                test = None
         if test is None:
             return []
         return [Statement("reward", [f"if {test}:", f"    return {value}"], clause.rank, clause.sentence,
@@ -597,7 +605,11 @@ class TicTacToeGrammar:
         """What a move must be for a reward to apply, read from the words that describe it."""
         tokens = [t for t in tokens if t.concept != "THAT_CELL"]
         concepts = [t.concept for t in tokens]
-        for p in phrases(tokens):
+        # a move that loses is what its clause is about; a verb with no target ("fills the box") says least
+        found = phrases(tokens)
+        if "LOSS" in concepts and all(p.target != "LOSS" for p in found):
+            found.append(Phrase("TAKE", "LOSS", ""))  # "that move still loses": the loss is what the move does
+        for p in sorted(found, key=lambda p: (p.target != "LOSS", not p.target and not p.negated)):
             if p.target == "LOSS":
                 return f"action in {_leaves('board', 'player', 'opponent(player)', 'loss')} or " \
                        f"has_line(next_board, opponent(player))"

@@ -71,14 +71,16 @@ ENGLISH: tuple[tuple[str, str], ...] = (
      r"|as a fallback|(?:if|when) nothing (?:else|more urgent|better)(?: (?:applies|works|is possible|is on the board"
      r"|is left|remains|is available|is there))?|(?:if |when )?none of (?:these|the above|them|those)(?: rules?| ideas?| moves?)?"
      r"(?: (?:applies|apply|fits?|works?|is possible|is available))?|nothing (?:more urgent|better|else)"
-     r"|only (?:then|at the end)|lowest priority|least of all", "ORDER:LAST"),
+     r"|only (?:then|at the end)|lowest priority|least of all|(?:if|when) (?:none|no \w+) (?:of (?:that|this|these|those"
+     r"|the above|them) |above |so far )?(?:applies|apply|fits?|works?|is possible|helps?)|no better (?:choice|option|move)"
+     r"|(?:when|if) (?:you have|there is|you have got|you have) no (?:other |better )?choice", "ORDER:LAST"),
     (r"comes? before|goes? before|takes? precedence over|(?:is|are) more important than|matters? more than"
      r"|ahead of|beats?|trumps?|outranks?|before", "BEFORE"),
     (r"comes? after|(?:is|are) less important than|only after|after", "AFTER"),
     # reasons and asides are skipped
     (r"because|since|for example|for instance|so that|in order that|as this|as it|which is why|that is why"
      r"|so(?= (?:the|that|they|you|it|he|she|your|their|there)\b)", "REASON"),
-    (r"(?:on |in |at )?(?:the |their |your |his |her |its )?next (?:move|turn|go|play)|every (?:move|turn)"
+    (r"(?:on |in |at )?(?:the |their |your |his |her |its )?next (?:move|turn|go|play)|every (?:move|turn|time)"
      r"|each (?:move|turn)|at once|immediately|right away|at all times|any time", "WHENEVER"),
     # modality and subjects the grammars use
     (r"always|should|must|ought to|need to|needs to|have to|has to|try to|make sure(?: to)?|be sure to|remember to"
