@@ -63,7 +63,7 @@ LEXICON: tuple[tuple[str, str], ...] = (
     (r"weak|careless|random|inexperienced|casual|sloppy", "WEAK"),
     # cells
     (r"(?:the )?(?:diagonally )?opposite corner|the corner opposite|the far corner|the facing corner"
-     r"|the other end of the diagonal|(?:the )?(?:corner|one|square|cell|box|spot) (?:diagonally )?(?:straight )?across"
+     r"|the other end of the diagonal|(?:the )?corner facing (?:it|that one|theirs|them)|(?:the )?(?:corner|one|square|cell|box|spot) (?:diagonally )?(?:straight )?across"
      r" from (?:it|that|that one|theirs|them|their corner|the other)", "OPPOSITE_CORNER"),
     (r"(?:the )?middle (?:row|column)|(?:the )?(?:top|bottom|first|last|third) (?:row|column)"
      r"|(?:the )?(?:left|right) column", "LINE"),
@@ -76,14 +76,15 @@ LEXICON: tuple[tuple[str, str], ...] = (
     (rf"any (?:empty |free |open |other |remaining )?{_CELL}|anywhere(?: else)?|somewhere(?: else)?|elsewhere"
      rf"|any move|wherever (?:they|he|she|you) (?:like|likes|please|pleases)", "ANY_CELL"),
     (rf"(?:the )?crossing {_CELL}|(?:a|the) {_CELL} where two (?:of (?:your|their|his|her|the) )?lines (?:cross|meet)"
-     rf"|where two (?:of (?:your|their|his|her|the) )?lines (?:cross|meet)|(?:the )?intersection", "CROSSING"),
+     rf"|where (?:two (?:of )?)?(?:your |their |his |her |the )?(?:own |opponent's )?lines (?:cross|meet|intersect)"
+     rf"|(?:the )?intersection", "CROSSING"),
     (rf"(?:that|this|the)(?: empty| open| free)? (?:third|remaining|missing|last|open|free|vacant|only|empty) {_CELL}"
      rf"|an?(?: empty| open| free)? third {_CELL}"
      rf"|(?:that|this) {_CELL}|the gap|the hole|it|there", "THAT_CELL"),
     # lines, threats, forks, wins
     (r"forks?|forking|double threats?|double attacks?|two threats(?: at once)?|two (?:winning )?(?:threats|lines) at once"
      r"|two ways to win|two winning (?:lines|threats|cells|moves)|two open lines", "FORK"),
-    (r"two in a (?:row|line|column|diagonal)|two (?:marks |symbols |pieces )?in (?:a|one) (?:row|line|column|diagonal)"
+    (r"two in a (?:row|line|column|diagonal)|two (?:marks )?lined up|two (?:marks |symbols |pieces )?in (?:a|one) (?:row|line|column|diagonal)"
      r"|open (?:two|line|row)|threats?|winning threat|two of (?:your|their|his|her|the same) (?:marks|symbols)"
      r"|about to win|one (?:move|step|mark) (?:away )?from (?:winning|a win|victory)|set to win|poised to win"
      r"|(?:can|could) win (?:on|with|in) (?:the|their|his|her|your) next move", "THREAT"),
@@ -160,7 +161,7 @@ _LIST_WORDS = {"or", "and", "a", "an", "the", "any", "empty", "free", "open", "e
 # words an instruction may start with before its verb ("always take", "then simply block")
 _LEAD_WORDS = {"always", "also", "just", "simply", "only", "please", "then", "now", "again", "still", "instead",
                "immediately", "first", "quickly", "rather", "ever", "and", "keep", "continue", "carry", "on", "go",
-               "by", "all", "means"}
+               "by", "all", "means", "either"}
 _PRONOUNS = {"it", "that", "this", "which"}
 _CELL_GROUPS = {"CENTRE": "[CENTRE]", "CORNER": "CORNERS", "EDGE": "EDGES"}
 
@@ -193,7 +194,12 @@ class Phrase:
 
 def _owner(tokens: list[Token], i: int) -> str:
     """Whose target token i is: an actor just before it ("the opponent's line", "your own"), or just after it
-    ("two in a row of your own", "a line of theirs")."""
+    ("two in a row of your own", "a line of theirs"), or inside it ("where their lines meet")."""
+    inside = tokens[i].text.split()[1:]
+    if any(w in ("their", "his", "her", "opponent's") for w in inside):
+        return "they"
+    if any(w in ("your", "my", "our") for w in inside):
+        return "me"
     for tok in reversed(tokens[max(0, i - 3):i]):
         if tok.concept in ("OPP", "NOVICE", "MARK_O"):
             return "other"
@@ -307,6 +313,11 @@ def _instruction(main: list[Token]) -> bool:
     """Whether a clause tells the player what to do: an imperative ("take", "never block", "avoid the corners"),
     a modal with the player as subject ("you should take", "X can take"), a passive one ("an edge should be
     played"), or a judgement ("... is best"). A relative clause ("lines that you can complete") is none."""
+    duty = next((i for i, t in enumerate(main) if t.concept == "DUTY"), None)
+    if duty is not None:
+        main = main[duty + 1:]  # "the first priority is to win": what follows is the order
+        if main and main[0].concept in _TARGETS:
+            return True
     rest = [t for t in main if t.concept not in ("SHOULD", "WHENEVER", "CANNOT") and t.text not in _LEAD_WORDS]
     if rest and rest[0].concept == "NEG":
         return any(t.concept in _TARGETS or t.concept in _VERBS for t in rest)
@@ -354,6 +365,8 @@ class TicTacToeGrammar:
             return f"[opposite(c) for c in CORNERS if {board}[c] == {other} and {board}[opposite(c)] == EMPTY]"
         if p.target == "ANY_CELL":
             return f"empty_cells({board})"
+        if p.target == "THAT_CELL" and context:
+            who = context  # "put your mark there": the cell is the threat's or fork's, not the mark's owner's
         if p.target in ("THAT_CELL", "CROSSING") and context_kind:
             return _fork_cells(board, who) if context_kind == "fork" else f"winning_cells({board}, {who})"
         if p.target == "THAT_CELL":
@@ -499,6 +512,12 @@ class TicTacToeGrammar:
                 return []
             guard = "True"  # a ranked rule whose condition cannot be read applies in its rank's turn
         owner, kind = self.context(tokens)
+        if not kind and any(p.target == "THAT_CELL" for p in found) and not clause.has("NEG", "CANNOT"):
+            # "Do you have two in a line with the third box empty? Fill that box.": the cell of the sentence before
+            for before in reversed(clause.earlier[-2:]):
+                owner, kind = self.context(before.words)
+                if kind:
+                    break
         context = {"other": "opponent(player)", "me": "player"}.get(owner, "")
         if subject in ("MARK_X", "MARK_O"):
             mark = "X" if subject == "MARK_X" else "O"

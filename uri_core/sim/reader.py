@@ -71,7 +71,7 @@ ENGLISH: tuple[tuple[str, str], ...] = (
      r"|as a fallback|(?:if|when) nothing (?:else|more urgent|better)(?: (?:applies|works|is possible|is on the board"
      r"|is left|remains|is available|is there))?|(?:if |when )?none of (?:these|the above|them|those)(?: rules?| ideas?| moves?)?"
      r"(?: (?:applies|apply|fits?|works?|is possible|is available))?|nothing (?:more urgent|better|else)"
-     r"|only (?:then|at the end)|lowest priority|least of all|(?:if|when) (?:none|no \w+) (?:of (?:that|this|these|those"
+     r"|only (?:then|at the end)|lowest priority|least of all|final (?:priority|rule|step|resort)|(?:if|when) (?:none|no \w+) (?:of (?:that|this|these|those"
      r"|the above|them) |above |so far )?(?:applies|apply|fits?|works?|is possible|helps?)|no better (?:choice|option|move)"
      r"|(?:when|if) (?:you have|there is|you have got|you have) no (?:other |better )?choice", "ORDER:LAST"),
     (r"comes? before|goes? before|takes? precedence over|(?:is|are) more important than|matters? more than"
@@ -83,7 +83,9 @@ ENGLISH: tuple[tuple[str, str], ...] = (
     (r"(?:on |in |at )?(?:the |their |your |his |her |its )?next (?:move|turn|go|play)|every (?:move|turn|time)"
      r"|each (?:move|turn)|at once|immediately|right away|at all times|any time", "WHENEVER"),
     # modality and subjects the grammars use
-    (r"always|should|must|ought to|need to|needs to|have to|has to|try to|make sure(?: to)?|be sure to|remember to"
+    (r"(?:is|are) to(?! be\b)", "DUTY"),    # "the first priority is to win"
+    (r"always|should|shall|must|ought to|need to|needs to|have to|has to|try to|make sure(?: to)?|be sure to|remember to"
+     r"|(?:is|are) (?:advised|required|expected|supposed) to"
      r"|it is (?:best|wise|good) to|you want to|want to|aim to|prefer to|it pays to", "SHOULD"),
     (r"will|would|is going to|are going to|tends? to|usually|often|typically|may|might|can|could", "WILL"),
 )
@@ -271,6 +273,10 @@ def _split_condition(toks: list[Token]) -> tuple[list[Token], list[Token], bool]
     if toks and toks[0].text in _LEADING_CONDITION and any(t.text == "," for t in toks):
         head, rest = _until_comma(toks[1:])
         return head, rest, False
+    modal = next((i for i, t in enumerate(toks) if t.concept == "SHOULD"), None)
+    if toks and toks[0].text in _LEADING_CONDITION and modal is not None and modal >= 3:
+        # "On an empty board the player shall occupy ...": the phrase before the subject of the modal
+        return toks[1:modal - 1], toks[modal - 1:], False
     for i, tok in enumerate(toks):
         if tok.concept in ("COND", "UNLESS") and i > 0:
             return toks[i + 1:], toks[:i], tok.concept == "UNLESS"
