@@ -465,7 +465,9 @@ class TicTacToeGrammar:
         concepts = {t.concept for t in every}
         if any(c.startswith("VALUE:") for c in concepts):
             return self._reward(clause)
-        if _instruction(clause.main) or _does_what_it_says(clause) or clause.relative and len(phrases(clause.main)) > 1 or \
+        listed = clause.joined == ":" and clause.rank is not None and bool(clause.main) and \
+            all(t.concept in _TARGETS or t.text in _LIST_WORDS for t in clause.main)   # "Last of all: an edge"
+        if listed or _instruction(clause.main) or _does_what_it_says(clause) or clause.relative and len(phrases(clause.main)) > 1 or \
                 clause.has("EVAL_GOOD", "NEG_AFTER") and phrases(clause.main):
             return self._policy(clause)
         return self._dynamics(clause)

@@ -81,7 +81,8 @@ ENGLISH: tuple[tuple[str, str], ...] = (
     (r"because|since|for example|for instance|so that|in order that|as this|as it|which is why|that is why"
      r"|so(?= (?:the|that|they|you|it|he|she|your|their|there)\b)", "REASON"),
     (r"(?:on |in |at )?(?:the |their |your |his |her |its )?next (?:move|turn|go|play)|every (?:move|turn|time)"
-     r"|each (?:move|turn)|at once|immediately|right away|at all times|any time", "WHENEVER"),
+     r"|each (?:move|turn)|at once|immediately|right away|at all times|any time"
+     r"|if so|if that is the case|if (?:they|he|she|it) (?:can|does|do)", "WHENEVER"),   # "If so, stop it."
     # modality and subjects the grammars use
     (r"(?:is|are) to(?! be\b)", "DUTY"),    # "the first priority is to win"
     (r"always|should|shall|must|ought to|need to|needs to|have to|has to|try to|make sure(?: to)?|be sure to|remember to"
@@ -355,6 +356,17 @@ def _parts(sentence: str) -> list[tuple[str, str]]:
     return out
 
 
+_NUMBER_WORDS = {w: i for i, w in enumerate("one two three four five six seven eight nine ten".split(), 1)}
+
+
+def _label_rank(label: Clause) -> int | None:
+    """The rank a list label gives the clause after its ":": a number ("Two", "3") or order words only."""
+    words = [t.text for t in label.words if t.text != ","]
+    if len(words) == 1 and (words[0] in _NUMBER_WORDS or words[0].isdigit()):
+        return _NUMBER_WORDS.get(words[0]) or int(words[0])
+    return label.rank if not label.main else None
+
+
 def clauses(text: str, lexicon: Sequence[tuple[str, str]], concepts: Concepts | None = None) -> list[Clause]:
     """Every clause of every sentence of `text`, numbered by sentence and paragraph; "then" and "next" rank
     after the rank before them in the same paragraph."""
@@ -368,6 +380,8 @@ def clauses(text: str, lexicon: Sequence[tuple[str, str]], concepts: Concepts | 
             before: Clause | None = None
             for separator, part in _parts(sentence):
                 c = clause(part, n, lex, previous, concepts)
+                if c is not None and separator == ":" and c.rank is None and before is not None:
+                    c.rank = _label_rank(before)  # "Two: block ...", "Last of all: an edge"
                 if c is not None:
                     c.paragraph, c.joined, c.previous, c.earlier = p, separator, before, list(so_far)
                     out.append(c)
