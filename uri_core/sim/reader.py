@@ -34,7 +34,7 @@ ENGLISH: tuple[tuple[str, str], ...] = (
     (r"never|not ever|at no (?:time|point)|under no circumstances?|in no case", "NEG"),
     (r"do not|does not|did not|should not|must not|shall not|may not|need not|ought not to|not|no longer|none|neither"
      r"|nor", "NEG"),
-    (r"avoid(?:s|ing|ed)?|refrain(?:s|ing)? from|stay(?:s|ing)? away from|steer(?:s|ing)? clear of"
+    (r"avoid(?:s|ing|ed)?|refrain(?:s|ing)? from|ceas(?:e|es|ed|ing)(?: to)?|stay(?:s|ing)? away from|steer(?:s|ing)? clear of"
      r"|keep(?:s|ing)? away from|shun(?:s|ning)?|resist(?:s|ing)? (?:the )?(?:urge|temptation) to"
      r"|beware of|be wary of|guard against|forget about", "NEG"),
     (r"instead of|rather than|in place of", "CONTRAST"),
@@ -84,7 +84,7 @@ ENGLISH: tuple[tuple[str, str], ...] = (
      r"|each (?:move|turn)|at once|immediately|right away|at all times|any time"
      r"|if so|if that is the case|if (?:they|he|she|it) (?:can|does|do)", "WHENEVER"),   # "If so, stop it."
     # modality and subjects the grammars use
-    (r"(?:is|are) to(?! be\b)", "DUTY"),    # "the first priority is to win"
+    (r"(?:is|are) to(?! be\b)|(?:is|are)(?= (?:never|not) to\b)", "DUTY"),    # "the first priority is to win"
     (r"always|should|shall|must|ought to|need to|needs to|have to|has to|try to|make sure(?: to)?|be sure to|remember to"
      r"|(?:is|are) (?:advised|required|expected|supposed) to"
      r"|it is (?:best|wise|good) to|you want to|want to|aim to|prefer to|it pays to", "SHOULD"),
