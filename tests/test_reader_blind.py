@@ -41,6 +41,8 @@ CASES = [
      ["[c for c in CORNERS if board[c] == EMPTY]"]),
     ("tictactoe-plain", "Your opponent may be able to fork on their next go.", "If so, stop it.", "policy", None,
      [THEIR_FORK]),
+    ("tictactoe-plain", "", "If you can finish a line, do it, even if your opponent also has a threat.", "policy", None,
+     [f"cells = {MY_WIN}"]),
     ("tictactoe-coach", "", "Sixth, if they've gone in a corner, take the one across from it.", "policy", 6,
      [THEY_HOLD_A_CORNER, OPPOSITE]),
     ("tictactoe-coach", "", "Whenever your rival has two lined up with an open square to finish them, you'll want to "

@@ -77,6 +77,7 @@ ENGLISH: tuple[tuple[str, str], ...] = (
     (r"comes? before|goes? before|takes? precedence over|(?:is|are) more important than|matters? more than"
      r"|ahead of|beats?|trumps?|outranks?|before", "BEFORE"),
     (r"comes? after|(?:is|are) less important than|only after|after", "AFTER"),
+    (r"even if|even when|even though|although|though", "CONCESSION"),
     # reasons and asides are skipped
     (r"because|since|for example|for instance|so that|in order that|as this|as it|which is why|that is why"
      r"|so(?= (?:the|that|they|you|it|he|she|your|their|there)\b)", "REASON"),
@@ -310,6 +311,11 @@ def clause(text: str, sentence: int, lexicon: tuple[tuple[str, str], ...], previ
     if cut == 0:
         return None  # a reason or an example on its own
     toks = toks[:cut]
+    conceded = next((i for i, tok in enumerate(toks) if tok.concept == "CONCESSION"), None)
+    if conceded == 0 and any(t.text == "," for t in toks):
+        toks = _until_comma(toks)[1]   # "Even though X, do Y": X sets no condition on Y
+    elif conceded:
+        toks = toks[:conceded]         # "do it, even if X"
     leading: list[Token] = []
     while toks and (toks[0].text == "," or toks[0].concept.startswith("ORDER:")):
         leading.append(toks[0])  # "Otherwise, if ...": the order word does not hide the condition
