@@ -150,9 +150,10 @@ def test_a_word_only_wordnet_relates_to_a_seed_reads_as_its_concept():
 # ---------------------------------------------------------------- the measure
 
 def test_labels_count_a_read_sentence_that_the_reader_split_differently():
-    sentences = ["Two", "block your opponent's two in a row", "The board has nine cells"]
+    sentences = ["Two.", "Block your opponent's two in a row.", "The board has nine cells."]
     labels = ["Two: block your opponent's two in a row.", "The board has nine cells.", "A sentence nobody wrote."]
     assert instructions_read(labels, sentences, {1}) == (1, labels[1:])
+    assert instructions_read(["Shoot from the spot."], ["Shoot"], {0}) == (0, ["Shoot from the spot."])
 
 
 @pytest.mark.parametrize("game", ["tictactoe", "football"])

@@ -18,6 +18,11 @@ def _key(sentence: str) -> str:
     return " ".join(re.findall(r"[a-z0-9]+", text))
 
 
+def _inside(part: str, whole: str) -> bool:
+    """Whether `part` is a run of at least three whole words of `whole` ("shoot" is not inside "shoot from ...")."""
+    return len(part.split()) >= 3 and f" {part} " in f" {whole} "
+
+
 def load_labels(path: Path) -> list[str]:
     """The instruction sentences of a labels file: one sentence per line, quoted from its book."""
     lines = [ln.strip() for ln in Path(path).read_text(encoding="utf-8").splitlines()]
@@ -26,14 +31,14 @@ def load_labels(path: Path) -> list[str]:
 
 def instructions_read(labels: Sequence[str], sentences: Sequence[str], read: set[int]) -> tuple[int, list[str]]:
     """(how many labelled sentences the reader read, the labelled sentences it did not). A label is read when a
-    read sentence of the reader is the label, or lies inside it, or holds it (the reader splits at ':' lists
-    and drops parentheses, the labels do not)."""
+    read sentence of the reader is the label, or lies inside it, or holds it, as a run of three words or more
+    (the two split some sentences differently, and the reader drops parentheses)."""
     keys = [_key(s) for s in sentences]
     found = 0
     unread: list[str] = []
     for label in labels:
         want = _key(label)
-        hits = [i for i, k in enumerate(keys) if k and want and (k == want or k in want or want in k)]
+        hits = [i for i, k in enumerate(keys) if k and want and (k == want or _inside(k, want) or _inside(want, k))]
         if any(i in read for i in hits):
             found += 1
         else:
