@@ -188,9 +188,8 @@ LEXICON: tuple[tuple[str, str], ...] = (
     (r"he|him|himself|you|your|yourself", "SELF"),
     (r"(?:the )?ball", "BALL"),
     # ---------------------------------------------------------------- actions
-    (r"slide tackles?|sliding tackles?|slid(?:e|es|ing)(?: in)?|dive in|dives in|diving in|go(?:es)? to ground"
-     r"|tackl(?:e|es|ing)", "SLIDE"),
-    (r"shoot(?:s|ing)?|shots?(?: on target)?|(?:strik(?:e|es|ing)|struck) (?:the ball|at goal)|(?:have|take|try) a shot"
+    (r"slide tackles?|sliding tackles?|slid(?:e|es|ing)(?: in)?|dive in|dives in|diving in|go(?:es)? to ground", "SLIDE"),
+    (r"shots?(?: on target)?|(?:strik(?:e|es|ing)|struck) (?:the ball|at goal)|(?:have|take|try) a shot"
      r"|shot directly"
      r"|fire at goal", "SHOOT"),
     (r"short pass(?:es)?|pass(?:es)? short|(?:kept|keep it|play it|played|keep the restart) short|short balls?",
@@ -202,10 +201,10 @@ LEXICON: tuple[tuple[str, str], ...] = (
     (r"clear(?:s|ed|ing)?(?: the ball| it| his lines)?|clearances?|boot(?:s)? it|hoof(?:s)? it", "CLEAR"),
     (r"pass(?:es|ed|ing)?|lay(?:s)? (?:it |the ball )?off|distribut(?:e|es|ing) (?:it|the ball)|play(?:s)? (?:it|the ball)"
      r" (?:to|back|backwards|sideways)|give(?:s)? (?:it|the ball) to|find(?:s)? (?:a|the) (?:teammate|free man)", "PASS"),
-    (r"dribbl(?:e|es|ing)|the dribble|take (?:him|them|the man|his man) on|beat(?:s|ing)? (?:the|a|his) (?:man|defender|opponent)"
+    (r"the dribble|take (?:him|them|the man|his man) on|beat(?:s|ing)? (?:the|a|his) (?:man|defender|opponent)"
      r"|keep(?:s|ing)? the ball close", "DRIBBLE"),
     (r"release(?:s)? the sprint|stop(?:s)? sprinting|stop running fast|slow(?:s)? down", "RELEASE_SPRINT"),
-    (r"sprint(?:s|ing)?|at full speed|accelerat(?:e|es|ing)|burst(?:s)? forward", "SPRINT"),
+    (r"at full speed|burst(?:s)? forward", "SPRINT"),
     (r"cut(?:s|ting)? inside|cut(?:s|ting)? in|com(?:e|es|ing) inside|mov(?:e|es|ing) inside|drift(?:s|ing)? inside"
      r"|moving diagonally towards the centre", "CUT_INSIDE"),
     (r"run(?:s|ning)? at (?:goal|the defence|the defense|the defenders)|run(?:s|ning)? towards goal|driv(?:e|es|ing) at goal"
@@ -217,7 +216,7 @@ LEXICON: tuple[tuple[str, str], ...] = (
      r"|make(?:s)? (?:a run|runs)|overlap(?:s|ping)?|offer(?:s)? (?:a pass|an option)|give(?:s)? width", "SUPPORT"),
     (r"push(?:es)? up|mov(?:e|es) up|push(?:es)? (?:more )?(?:players )?forward|step(?:s)? up|get(?:s)? forward",
      "ADVANCE"),
-    (r"retreat(?:s|ing)?|drop(?:s)? back|fall(?:s)? back|track(?:s)? back|get(?:s)? back|com(?:e|es) back", "RETREAT"),
+    (r"drop(?:s)? back|fall(?:s)? back|track(?:s)? back|get(?:s)? back|com(?:e|es) back", "RETREAT"),
     (r"stay(?:s)? goal-side|keep(?:s)? goal-side|goal-side|stay(?:s)? between (?:the|his) (?:attacker|man|ball) and"
      r" (?:the|his|your) (?:own )?goal", "GOAL_SIDE"),
     (r"mark(?:s|ing)?(?: tightly| closely)?|stay(?:s)? close to|track(?:s)? (?:his|the) (?:man|runner)", "MARK"),
@@ -421,8 +420,19 @@ def _where(words: list[Token]) -> list[Token]:
     return out
 
 
+# Single-word actions by their seeds (uri_core/sim/wordnet.py), read in any inflection; LEXICON's phrases first.
+CONCEPTS: dict[str, tuple[str, ...]] = {
+    "SLIDE": ("tackle",),
+    "SHOOT": ("shoot",),
+    "DRIBBLE": ("dribble",),
+    "SPRINT": ("sprint", "accelerate"),
+    "RETREAT": ("retreat",),
+}
+
+
 class FootballGrammar:
     lexicon = LEXICON
+    concepts = CONCEPTS
 
     # ------------------------------------------------------------------ the structure of a clause
     @staticmethod
