@@ -63,7 +63,8 @@ LEXICON: tuple[tuple[str, str], ...] = (
     (r"weak|careless|random|inexperienced|casual|sloppy", "WEAK"),
     # cells
     (r"(?:the )?(?:diagonally )?opposite corner|the corner opposite|the far corner|the facing corner"
-     r"|the other end of the diagonal", "OPPOSITE_CORNER"),
+     r"|the other end of the diagonal|(?:the )?corner facing (?:it|that one|theirs|them)|(?:the )?(?:corner|one|square|cell|box|spot) (?:diagonally )?(?:straight )?across"
+     r" from (?:it|that|that one|theirs|them|their corner|the other)", "OPPOSITE_CORNER"),
     (r"(?:the )?middle (?:row|column)|(?:the )?(?:top|bottom|first|last|third) (?:row|column)"
      r"|(?:the )?(?:left|right) column", "LINE"),
     (rf"(?:the )?middle of (?:a|an|the) (?:side|edge)|(?:the )?(?:edge|side|non-corner|middle-edge) {_CELL}"
@@ -75,14 +76,15 @@ LEXICON: tuple[tuple[str, str], ...] = (
     (rf"any (?:empty |free |open |other |remaining )?{_CELL}|anywhere(?: else)?|somewhere(?: else)?|elsewhere"
      rf"|any move|wherever (?:they|he|she|you) (?:like|likes|please|pleases)", "ANY_CELL"),
     (rf"(?:the )?crossing {_CELL}|(?:a|the) {_CELL} where two (?:of (?:your|their|his|her|the) )?lines (?:cross|meet)"
-     rf"|where two (?:of (?:your|their|his|her|the) )?lines (?:cross|meet)|(?:the )?intersection", "CROSSING"),
+     rf"|where (?:two (?:of )?)?(?:your |their |his |her |the )?(?:own |opponent's )?lines (?:cross|meet|intersect)"
+     rf"|(?:the )?intersection", "CROSSING"),
     (rf"(?:that|this|the)(?: empty| open| free)? (?:third|remaining|missing|last|open|free|vacant|only|empty) {_CELL}"
      rf"|an?(?: empty| open| free)? third {_CELL}"
      rf"|(?:that|this) {_CELL}|the gap|the hole|it|there", "THAT_CELL"),
     # lines, threats, forks, wins
     (r"forks?|forking|double threats?|double attacks?|two threats(?: at once)?|two (?:winning )?(?:threats|lines) at once"
      r"|two ways to win|two winning (?:lines|threats|cells|moves)|two open lines", "FORK"),
-    (r"two in a (?:row|line|column|diagonal)|two (?:marks |symbols |pieces )?in (?:a|one) (?:row|line|column|diagonal)"
+    (r"two in a (?:row|line|column|diagonal)|two (?:marks )?lined up|two (?:marks |symbols |pieces )?in (?:a|one) (?:row|line|column|diagonal)"
      r"|open (?:two|line|row)|threats?|winning threat|two of (?:your|their|his|her|the same) (?:marks|symbols)"
      r"|about to win|one (?:move|step|mark) (?:away )?from (?:winning|a win|victory)|set to win|poised to win"
      r"|(?:can|could) win (?:on|with|in) (?:the|their|his|her|your) next move", "THREAT"),
@@ -102,43 +104,53 @@ LEXICON: tuple[tuple[str, str], ...] = (
      r"|(?:the )?(?:board|grid) is (?:still )?(?:empty|blank|clear)|no marks? (?:are |is )?on the (?:board|grid)"
      r"|nobody has (?:moved|played)(?: yet)?|(?:before|when) anyone has (?:moved|played)"
      r"|(?:the )?(?:start|beginning|outset) of (?:the |a )?game|at the start|the opening", "EMPTY_BOARD"),
-    # verbs
-    (r"complet(?:e|es|ed|ing)|finish(?:es|ed|ing)?|fill(?:s|ed|ing)?(?: in| up)?|close(?:s|d)? out|line up|get three"
-     r"|make three", "COMPLETE"),
-    (r"block(?:s|ed|ing)?|stop(?:s|ped|ping)?|den(?:y|ies|ied|ying)|prevent(?:s|ed|ing)?|thwart(?:s|ed|ing)?"
-     r"|foil(?:s|ed|ing)?|parr(?:y|ies|ied|ying)|cut(?:s|ting)? off|defend(?:s|ed|ing)? against|neutrali[sz](?:e|es|ed|ing)"
-     r"|spoil(?:s|ed|ing)?|break(?:s|ing)? up|refut(?:e|es|ed|ing)|plug(?:s|ged|ging)?"
-     r"|shut(?:s|ting)? down|head(?:s|ed|ing)? off", "BLOCK"),
-    (r"tak(?:e|es|en|ing)|took|play(?:s|ed|ing)?|plac(?:e|es|ed|ing)|put(?:s|ting)?|occup(?:y|ies|ied|ying)"
-     r"|claim(?:s|ed|ing)?|grab(?:s|bed|bing)?|seiz(?:e|es|ed|ing)|choos(?:e|es|ing)|chose|pick(?:s|ed|ing)?"
-     r"|go(?:es)? (?:for|in|into|to)|went (?:for|in|into|to)|mov(?:e|es|ed|ing) (?:in|into|to)"
-     r"|start(?:s|ed|ing)? (?:in|at|with|on|by taking)|open(?:s|ed|ing)? (?:in|at|with|on)"
+    # verbs: the single words are CONCEPTS' seeds; these are the phrases
+    (r"close(?:s|d)? out|line up|get three|make three", "COMPLETE"),
+    (r"cut(?:s|ting)? off|defend(?:s|ed|ing)? against|break(?:s|ing)? up|shut(?:s|ting)? down|head(?:s|ed|ing)? off",
+     "BLOCK"),
+    (r"start(?:s|ed|ing)? (?:in|at|with|on|by taking)|open(?:s|ed|ing)? (?:in|at|with|on)"
      r"|answer(?:s|ed|ing)? (?:in|at|on)|respond(?:s|ed|ing)? (?:in|at|on)|repl(?:y|ies|ied|ying) (?:in|at|on)"
-     r"|secur(?:e|es|ed|ing)|look(?:s|ed|ing)? for|aim(?:s|ed|ing)? for|go(?:es|ing)? after|prefer(?:s|red|ring)?"
-     r"|favou?r(?:s|ed|ing)?|captur(?:e|es|ed|ing)|mark(?:s|ed|ing)? (?:the|a|an)|us(?:e|es|ed|ing) (?:the|a|an)", "TAKE"),
-    (r"creat(?:e|es|ed|ing)|mak(?:e|es|ing)|made|set(?:s|ting)? up|build(?:s|ing)?|built|form(?:s|ed|ing)?"
-     r"|engineer(?:s|ed|ing)?|arrang(?:e|es|ed|ing)|prepar(?:e|es|ed|ing)|generat(?:e|es|ed|ing)|produc(?:e|es|ed|ing)"
-     r"|threaten(?:s|ed|ing)?(?: to)?|get(?:s|ting)?|got", "CREATE"),
-    (r"leav(?:e|es|ing)|left|giv(?:e|es|en|ing)|gave|allow(?:s|ed|ing)?|let(?:s|ting)?|hand(?:s|ed|ing)?"
-     r"|offer(?:s|ed|ing)?|present(?:s|ed|ing)?|permit(?:s|ted|ting)?|open(?:s|ed|ing)? up", "LEAVE"),
-    (r"hold(?:s|ing)?|held|has|have|having|own(?:s|ed|ing)|controls?|is in|are in|sits? in|already (?:has|holds|took)",
-     "HOLD"),
+     r"|mark(?:s|ed|ing)? (?:the|a|an)"
+     r"|us(?:e|es|ed|ing) (?:the|a|an)", "TAKE"),
+    (r"set(?:s|ting)? up|threaten(?:s|ed|ing)? to", "CREATE"),
+    (r"open(?:s|ed|ing)? up", "LEAVE"),
+    (r"is in|are in|sits? in|already (?:has|holds|took)", "HOLD"),
     (r"(?:is|are|remains?|stays?|still) (?:empty|free|open|available|vacant|unoccupied|untaken|unclaimed)"
      r"|empty|free|vacant|unoccupied|untaken|available", "IS_EMPTY"),
     (r"(?:is|are|has been|have been) (?:already )?(?:taken|occupied|filled|gone|used|blocked)|already (?:taken|occupied)"
      r"|no longer (?:free|empty|available)", "IS_TAKEN"),
-    (r"ends?|ended|ending|is over|game over|finish(?:es|ed)? the game|conclude(?:s|d)?|terminates?|stops? the game", "END"),
-    (r"take turns|taking turns|alternate|alternating|in turn|turn passes|moves? first|goes? first|plays? first|starts?",
-     "TURNS"),
-    (r"repl(?:y|ies)|responses?|expect(?:s|ing)?|count on|reckon with|picture", "REPLY"),
-    (r"answer(?:s|ed|ing)?|respond(?:s|ed|ing)?(?: to)?|counter(?:s|ed|ing)?|meet(?:s|ing)?", "ANSWER"),
+    (r"is over|game over|finish(?:es|ed)? the game|stops? the game", "END"),
+    (r"take turns|taking turns|in turn|turn passes|moves? first|goes? first|plays? first|starts?", "TURNS"),
+    (r"count on|reckon with", "REPLY"),
+    (r"respond(?:s|ed|ing)? to", "ANSWER"),
     (r"neutral|quiet|ordinary|normal|any other|every other|all other|other moves?|everything else|anything else",
      "NEUTRAL"),
-    (r"rewards?|rewarded|scores?|scored|scoring|points?|earns?|earned|worth|penalt(?:y|ies)|penali[sz]ed|punish(?:ed|es)?"
-     r"|costs?|value|valued", "REWARD"),
     (r"(?:(?:first|second|third|fourth|fifth|next|last|own|one) )?(?:mark|marks|symbol|symbols|piece|pieces)", "MARK"),
     *_values(),
 )
+
+# Concepts by their seeds (uri_core/sim/wordnet.py): words in any inflection, and WordNet senses for their
+# synonyms; a phrase of LEXICON that matches comes first.
+CONCEPTS: dict[str, tuple[str, ...]] = {
+    "OPP": ("adversary.n.01", "rival", "enemy", "foe"),
+    "CENTRE": ("center.n.04",),
+    "DRAW": ("draw.n.03", "stalemate"),
+    "THREAT": ("menace.n.01",),
+    "COMPLETE": ("complete.v.01", "fill", "fill in", "fill up"),
+    "BLOCK": ("block", "stop.v.03", "deny", "prevent", "thwart", "foil", "parry", "neutralise", "neutralize", "spoil",
+              "refute", "plug"),
+    "TAKE": ("take", "choose.v.01", "play", "place", "put", "occupy", "claim", "grab", "seize", "pick", "secure",
+             "prefer", "favour", "favor", "capture", "go for", "go in", "go into", "go to", "go after", "move in",
+             "move into", "move to", "look for", "check for", "aim for", "hunt for", "search for"),
+    "CREATE": ("make.v.03", "build", "form", "engineer", "arrange", "prepare", "generate", "produce", "threaten", "get"),
+    "LEAVE": ("leave", "let.v.01", "give", "hand", "offer", "present"),
+    "HOLD": ("hold", "have", "own", "control"),
+    "END": ("end", "conclude", "terminate"),
+    "TURNS": ("alternate",),
+    "REPLY": ("reply", "response", "expect", "picture"),
+    "ANSWER": ("answer", "respond", "counter", "meet"),
+    "REWARD": ("reward", "score", "point", "earn", "worth", "penalty", "penalise", "penalize", "punish", "cost", "value"),
+}
 
 _TARGETS = ("CENTRE", "CORNER", "EDGE", "OPPOSITE_CORNER", "CELL_NUMBER", "ANY_CELL", "CROSSING", "THAT_CELL",
             "FORK", "THREAT", "LINE3", "LINE", "WIN", "LOSS")
@@ -149,7 +161,8 @@ _LIST_WORDS = {"or", "and", "a", "an", "the", "any", "empty", "free", "open", "e
 # words an instruction may start with before its verb ("always take", "then simply block")
 _LEAD_WORDS = {"always", "also", "just", "simply", "only", "please", "then", "now", "again", "still", "instead",
                "immediately", "first", "quickly", "rather", "ever", "and", "keep", "continue", "carry", "on", "go",
-               "by", "all", "means"}
+               "by", "all", "means", "either"}
+_PRONOUNS = {"it", "that", "this", "which"}
 _CELL_GROUPS = {"CENTRE": "[CENTRE]", "CORNER": "CORNERS", "EDGE": "EDGES"}
 
 
@@ -181,7 +194,12 @@ class Phrase:
 
 def _owner(tokens: list[Token], i: int) -> str:
     """Whose target token i is: an actor just before it ("the opponent's line", "your own"), or just after it
-    ("two in a row of your own", "a line of theirs")."""
+    ("two in a row of your own", "a line of theirs"), or inside it ("where their lines meet")."""
+    inside = tokens[i].text.split()[1:]
+    if any(w in ("their", "his", "her", "opponent's") for w in inside):
+        return "they"
+    if any(w in ("your", "my", "our") for w in inside):
+        return "me"
     for tok in reversed(tokens[max(0, i - 3):i]):
         if tok.concept in ("OPP", "NOVICE", "MARK_O"):
             return "other"
@@ -295,6 +313,11 @@ def _instruction(main: list[Token]) -> bool:
     """Whether a clause tells the player what to do: an imperative ("take", "never block", "avoid the corners"),
     a modal with the player as subject ("you should take", "X can take"), a passive one ("an edge should be
     played"), or a judgement ("... is best"). A relative clause ("lines that you can complete") is none."""
+    duty = next((i for i, t in enumerate(main) if t.concept == "DUTY"), None)
+    if duty is not None:
+        main = main[duty + 1:]  # "the first priority is to win": what follows is the order
+        if main and main[0].concept in _TARGETS:
+            return True
     rest = [t for t in main if t.concept not in ("SHOULD", "WHENEVER", "CANNOT") and t.text not in _LEAD_WORDS]
     if rest and rest[0].concept == "NEG":
         return any(t.concept in _TARGETS or t.concept in _VERBS for t in rest)
@@ -317,6 +340,7 @@ def _instruction(main: list[Token]) -> bool:
 
 class TicTacToeGrammar:
     lexicon = LEXICON
+    concepts = CONCEPTS
 
     # ------------------------------------------------------------------ targets and conditions as code
     @staticmethod
@@ -341,6 +365,8 @@ class TicTacToeGrammar:
             return f"[opposite(c) for c in CORNERS if {board}[c] == {other} and {board}[opposite(c)] == EMPTY]"
         if p.target == "ANY_CELL":
             return f"empty_cells({board})"
+        if p.target == "THAT_CELL" and context:
+            who = context  # "put your mark there": the cell is the threat's or fork's, not the mark's owner's
         if p.target in ("THAT_CELL", "CROSSING") and context_kind:
             return _fork_cells(board, who) if context_kind == "fork" else f"winning_cells({board}, {who})"
         if p.target == "THAT_CELL":
@@ -439,7 +465,9 @@ class TicTacToeGrammar:
         concepts = {t.concept for t in every}
         if any(c.startswith("VALUE:") for c in concepts):
             return self._reward(clause)
-        if _instruction(clause.main) or _does_what_it_says(clause) or clause.relative and len(phrases(clause.main)) > 1 or \
+        listed = clause.joined == ":" and clause.rank is not None and bool(clause.main) and \
+            all(t.concept in _TARGETS or t.text in _LIST_WORDS for t in clause.main)   # "Last of all: an edge"
+        if listed or _instruction(clause.main) or _does_what_it_says(clause) or clause.relative and len(phrases(clause.main)) > 1 or \
                 clause.has("EVAL_GOOD", "NEG_AFTER") and phrases(clause.main):
             return self._policy(clause)
         return self._dynamics(clause)
@@ -486,6 +514,12 @@ class TicTacToeGrammar:
                 return []
             guard = "True"  # a ranked rule whose condition cannot be read applies in its rank's turn
         owner, kind = self.context(tokens)
+        if not kind and any(p.target == "THAT_CELL" for p in found) and not clause.has("NEG", "CANNOT"):
+            # "Do you have two in a line with the third box empty? Fill that box.": the cell of the sentence before
+            for before in reversed(clause.earlier[-2:]):
+                owner, kind = self.context(before.words)
+                if kind:
+                    break
         context = {"other": "opponent(player)", "me": "player"}.get(owner, "")
         if subject in ("MARK_X", "MARK_O"):
             mark = "X" if subject == "MARK_X" else "O"
@@ -577,6 +611,12 @@ class TicTacToeGrammar:
             test = self._move_test(clause.previous.words)
         else:
             test = self._move_test(subject)
+        before = clause.previous or (clause.earlier[-1] if clause.earlier else None)
+        if test is None and before is not None and any(t.text in _PRONOUNS for t in subject):
+            # "It scores +2.", "That's minus one.": the move the sentence before describes, if it singles one out
+            test = self._move_test(before.words)
+            if test == "action in empty_cells(board)":
+                test = None
         if test is None:
             return []
         return [Statement("reward", [f"if {test}:", f"    return {value}"], clause.rank, clause.sentence,
@@ -586,7 +626,11 @@ class TicTacToeGrammar:
         """What a move must be for a reward to apply, read from the words that describe it."""
         tokens = [t for t in tokens if t.concept != "THAT_CELL"]
         concepts = [t.concept for t in tokens]
-        for p in phrases(tokens):
+        # a move that loses is what its clause is about; a verb with no target ("fills the box") says least
+        found = phrases(tokens)
+        if "LOSS" in concepts and all(p.target != "LOSS" for p in found):
+            found.append(Phrase("TAKE", "LOSS", ""))  # "that move still loses": the loss is what the move does
+        for p in sorted(found, key=lambda p: (p.target != "LOSS", not p.target and not p.negated)):
             if p.target == "LOSS":
                 return f"action in {_leaves('board', 'player', 'opponent(player)', 'loss')} or " \
                        f"has_line(next_board, opponent(player))"

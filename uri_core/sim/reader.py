@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 from uri_core.sim.rules import LAST
+from uri_core.sim.wordnet import Concepts
 
 # ------------------------------------------------------------------------------------------- the words
 # Each entry: a regular expression over lower-case text (word boundaries added) and its concept.
@@ -33,7 +34,7 @@ ENGLISH: tuple[tuple[str, str], ...] = (
     (r"never|not ever|at no (?:time|point)|under no circumstances?|in no case", "NEG"),
     (r"do not|does not|did not|should not|must not|shall not|may not|need not|ought not to|not|no longer|none|neither"
      r"|nor", "NEG"),
-    (r"avoid(?:s|ing|ed)?|refrain(?:s|ing)? from|stay(?:s|ing)? away from|steer(?:s|ing)? clear of"
+    (r"avoid(?:s|ing|ed)?|refrain(?:s|ing)? from|ceas(?:e|es|ed|ing)(?: to)?|stay(?:s|ing)? away from|steer(?:s|ing)? clear of"
      r"|keep(?:s|ing)? away from|shun(?:s|ning)?|resist(?:s|ing)? (?:the )?(?:urge|temptation) to"
      r"|beware of|be wary of|guard against|forget about", "NEG"),
     (r"instead of|rather than|in place of", "CONTRAST"),
@@ -70,17 +71,23 @@ ENGLISH: tuple[tuple[str, str], ...] = (
      r"|as a fallback|(?:if|when) nothing (?:else|more urgent|better)(?: (?:applies|works|is possible|is on the board"
      r"|is left|remains|is available|is there))?|(?:if |when )?none of (?:these|the above|them|those)(?: rules?| ideas?| moves?)?"
      r"(?: (?:applies|apply|fits?|works?|is possible|is available))?|nothing (?:more urgent|better|else)"
-     r"|only (?:then|at the end)|lowest priority|least of all", "ORDER:LAST"),
+     r"|only (?:then|at the end)|lowest priority|least of all|final (?:priority|rule|step|resort)|(?:if|when) (?:none|no \w+) (?:of (?:that|this|these|those"
+     r"|the above|them) |above |so far )?(?:applies|apply|fits?|works?|is possible|helps?)|no better (?:choice|option|move)"
+     r"|(?:when|if) (?:you have|there is|you have got|you have) no (?:other |better )?choice", "ORDER:LAST"),
     (r"comes? before|goes? before|takes? precedence over|(?:is|are) more important than|matters? more than"
      r"|ahead of|beats?|trumps?|outranks?|before", "BEFORE"),
     (r"comes? after|(?:is|are) less important than|only after|after", "AFTER"),
+    (r"even if|even when|even though|although|though", "CONCESSION"),
     # reasons and asides are skipped
     (r"because|since|for example|for instance|so that|in order that|as this|as it|which is why|that is why"
      r"|so(?= (?:the|that|they|you|it|he|she|your|their|there)\b)", "REASON"),
-    (r"(?:on |in |at )?(?:the |their |your |his |her |its )?next (?:move|turn|go|play)|every (?:move|turn)"
-     r"|each (?:move|turn)|at once|immediately|right away|at all times|any time", "WHENEVER"),
+    (r"(?:on |in |at )?(?:the |their |your |his |her |its )?next (?:move|turn|go|play)|every (?:move|turn|time)"
+     r"|each (?:move|turn)|at once|immediately|right away|at all times|any time"
+     r"|if so|if that is the case|if (?:they|he|she|it) (?:can|does|do)", "WHENEVER"),   # "If so, stop it."
     # modality and subjects the grammars use
-    (r"always|should|must|ought to|need to|needs to|have to|has to|try to|make sure(?: to)?|be sure to|remember to"
+    (r"(?:is|are) to(?! be\b)|(?:is|are)(?= (?:never|not) to\b)", "DUTY"),    # "the first priority is to win"
+    (r"always|should|shall|must|ought to|need to|needs to|have to|has to|try to|make sure(?: to)?|be sure to|remember to"
+     r"|(?:is|are) (?:advised|required|expected|supposed) to"
      r"|it is (?:best|wise|good) to|you want to|want to|aim to|prefer to|it pays to", "SHOULD"),
     (r"will|would|is going to|are going to|tends? to|usually|often|typically|may|might|can|could", "WILL"),
 )
@@ -147,7 +154,11 @@ class Statement:
 
 
 class Grammar(Protocol):
-    """A game's part of the reader: its words, and how a clause of them becomes statements."""
+    """A game's part of the reader: its words, and how a clause of them becomes statements.
+
+    `lexicon` holds (regular expression, concept) pairs for the game's phrases; `concepts` (optional) maps a
+    concept to its seeds, words or WordNet senses (see uri_core/sim/wordnet.py), matched in any inflection
+    where no phrase of the lexicon matched."""
 
     lexicon: Sequence[tuple[str, str]]
 
@@ -185,8 +196,32 @@ def sentences(text: str) -> list[str]:
     return [s for paragraph in paragraphs(text) for s in paragraph]
 
 
-def tokens(text: str, lexicon: tuple[tuple[str, str], ...]) -> list[Token]:
-    """Words and phrases as tokens: the longest lexicon phrase wins, the game's phrases before English ones."""
+@functools.lru_cache(maxsize=16)
+def concepts_of(seeds: tuple[tuple[str, tuple[str, ...]], ...]) -> Concepts:
+    return Concepts(dict(seeds))
+
+
+def grammar_concepts(grammar: Grammar) -> Concepts | None:
+    seeds = getattr(grammar, "concepts", None)
+    return concepts_of(tuple((k, tuple(v)) for k, v in seeds.items())) if seeds else None
+
+
+def _words(text: str, concepts: Concepts | None) -> list[Token]:
+    found = _WORD.findall(text)
+    if concepts is None:
+        return [Token(w) for w in found]
+    out: list[Token] = []
+    pos = 0
+    for start, stop, concept in concepts.match(found):
+        out += [Token(w) for w in found[pos:start]]
+        out.append(Token(" ".join(found[start:stop]), concept))
+        pos = stop
+    return out + [Token(w) for w in found[pos:]]
+
+
+def tokens(text: str, lexicon: tuple[tuple[str, str], ...], concepts: Concepts | None = None) -> list[Token]:
+    """Words and phrases as tokens: the longest lexicon phrase wins, the game's phrases before English ones;
+    between them, the game's concepts by the words' base forms."""
     low = normalise(text)
     spans: list[tuple[int, int, str]] = []
     for rank, (regex, concept) in enumerate(_compile(lexicon)):
@@ -203,11 +238,10 @@ def tokens(text: str, lexicon: tuple[tuple[str, str], ...]) -> list[Token]:
     out: list[Token] = []
     pos = 0
     for start, stop, concept in chosen:
-        out += [Token(w) for w in _WORD.findall(low[pos:start])]
+        out += _words(low[pos:start], concepts)
         out.append(Token(low[start:stop], concept))
         pos = stop
-    out += [Token(w) for w in _WORD.findall(low[pos:])]
-    return out
+    return out + _words(low[pos:], concepts)
 
 
 def _split_off(part: list[Token], concept: str) -> tuple[list[Token], list[Token]]:
@@ -241,6 +275,10 @@ def _split_condition(toks: list[Token]) -> tuple[list[Token], list[Token], bool]
     if toks and toks[0].text in _LEADING_CONDITION and any(t.text == "," for t in toks):
         head, rest = _until_comma(toks[1:])
         return head, rest, False
+    modal = next((i for i, t in enumerate(toks) if t.concept == "SHOULD"), None)
+    if toks and toks[0].text in _LEADING_CONDITION and modal is not None and modal >= 3:
+        # "On an empty board the player shall occupy ...": the phrase before the subject of the modal
+        return toks[1:modal - 1], toks[modal - 1:], False
     for i, tok in enumerate(toks):
         if tok.concept in ("COND", "UNLESS") and i > 0:
             return toks[i + 1:], toks[:i], tok.concept == "UNLESS"
@@ -266,12 +304,18 @@ def _rank(toks: list[Token], previous_rank: int | None) -> tuple[list[Token], in
     return kept, rank
 
 
-def clause(text: str, sentence: int, lexicon: tuple[tuple[str, str], ...], previous_rank: int | None) -> Clause | None:
-    toks = tokens(text, lexicon)
+def clause(text: str, sentence: int, lexicon: tuple[tuple[str, str], ...], previous_rank: int | None,
+           concepts: Concepts | None = None) -> Clause | None:
+    toks = tokens(text, lexicon, concepts)
     cut = next((i for i, tok in enumerate(toks) if tok.concept == "REASON"), None)
     if cut == 0:
         return None  # a reason or an example on its own
     toks = toks[:cut]
+    conceded = next((i for i, tok in enumerate(toks) if tok.concept == "CONCESSION"), None)
+    if conceded == 0 and any(t.text == "," for t in toks):
+        toks = _until_comma(toks)[1]   # "Even though X, do Y": X sets no condition on Y
+    elif conceded:
+        toks = toks[:conceded]         # "do it, even if X"
     leading: list[Token] = []
     while toks and (toks[0].text == "," or toks[0].concept.startswith("ORDER:")):
         leading.append(toks[0])  # "Otherwise, if ...": the order word does not hide the condition
@@ -318,7 +362,18 @@ def _parts(sentence: str) -> list[tuple[str, str]]:
     return out
 
 
-def clauses(text: str, lexicon: Sequence[tuple[str, str]]) -> list[Clause]:
+_NUMBER_WORDS = {w: i for i, w in enumerate("one two three four five six seven eight nine ten".split(), 1)}
+
+
+def _label_rank(label: Clause) -> int | None:
+    """The rank a list label gives the clause after its ":": a number ("Two", "3") or order words only."""
+    words = [t.text for t in label.words if t.text != ","]
+    if len(words) == 1 and (words[0] in _NUMBER_WORDS or words[0].isdigit()):
+        return _NUMBER_WORDS.get(words[0]) or int(words[0])
+    return label.rank if not label.main else None
+
+
+def clauses(text: str, lexicon: Sequence[tuple[str, str]], concepts: Concepts | None = None) -> list[Clause]:
     """Every clause of every sentence of `text`, numbered by sentence and paragraph; "then" and "next" rank
     after the rank before them in the same paragraph."""
     lex = tuple(lexicon) + ENGLISH
@@ -330,7 +385,9 @@ def clauses(text: str, lexicon: Sequence[tuple[str, str]]) -> list[Clause]:
         for sentence in paragraph:
             before: Clause | None = None
             for separator, part in _parts(sentence):
-                c = clause(part, n, lex, previous)
+                c = clause(part, n, lex, previous, concepts)
+                if c is not None and separator == ":" and c.rank is None and before is not None:
+                    c.rank = _label_rank(before)  # "Two: block ...", "Last of all: an edge"
                 if c is not None:
                     c.paragraph, c.joined, c.previous, c.earlier = p, separator, before, list(so_far)
                     out.append(c)
@@ -360,7 +417,7 @@ class Reading:
 def read(text: str, grammar: Grammar) -> Reading:
     found: list[Statement] = []
     read_ids: set[int] = set()
-    for c in clauses(text, grammar.lexicon):
+    for c in clauses(text, grammar.lexicon, grammar_concepts(grammar)):
         got = grammar.read(c)
         for statement in got:
             statement.paragraph = c.paragraph
