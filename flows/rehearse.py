@@ -18,6 +18,7 @@ from uri_core.rehearse.dataset import read_dataset, write_batch
 from uri_core.rehearse.retrieve import Retriever
 from uri_core.rehearse.rollout import Rehearsal, rollout_batch, trajectory_ids
 from uri_core.rehearse.scope import scope_kind, scope_text
+from uri_core.rehearse.starts import start_states
 from uri_core.schemas import KINDS, Knowledge, Scope, Transition
 from uri_core.settings import Settings
 
@@ -92,7 +93,7 @@ def run_rehearse(domain: str, settings: Settings) -> dict[str, Any]:
 
     cfg = settings.rehearse
     ids = trajectory_ids(domain, settings.seed, cfg.trajectories)
-    initial = rt.domain.initial_states(cfg.trajectories, settings.seed)
+    initial = start_states(rt.domain, cfg.trajectories, settings.seed, cfg.sampled_starts)
     all_ids = sorted(p.id for ps in knowledge.values() for p in ps)
     rollout = cached(rollout_task, settings, "rehearse", ROLLOUT_USES)
     batches = list(range(0, cfg.trajectories, cfg.batch_size))

@@ -27,6 +27,7 @@ from uri_core.llm.sim_combined import WithCombinedRole
 from uri_core.rehearse.retrieve import Retriever
 from uri_core.rehearse.rollout import Rehearsal, rollout, rollout_batch, trajectory_ids
 from uri_core.rehearse.scope import scope_kind, scope_text
+from uri_core.rehearse.starts import start_states
 from uri_core.schemas import KINDS, Knowledge, Transition
 from uri_core.settings import RehearseSettings, Settings, SimSettings
 from uri_core.sim import reader
@@ -234,6 +235,22 @@ def test_exact_rollouts_reproduce_the_games_transitions_and_rewards(workspace: P
     assert sum(u["reasks"] for u in r.gateway.usage() if u["stage"] == "rehearse") == 0
     # the policy follows the retrieved rules: the opening move is the centre
     assert {traj[0].action for traj in by_traj.values()} == {4}
+
+
+def test_rollouts_from_sampled_starts_begin_where_they_were_told(workspace: Path) -> None:
+    r = make(workspace)
+    starts = start_states(D, 8, 2, sampled_share=1.0)
+    ids = trajectory_ids("tictactoe", 2, 8)
+    out = r.gateway.run(rollout_batch(r, ids, starts))
+    by_traj: dict[str, list[Transition]] = {}
+    for t in out:
+        by_traj.setdefault(t.trajectory_id, []).append(t)
+    assert [by_traj[i][0].state for i in ids] == starts  # each from its own start
+    for traj in by_traj.values():
+        check_against_game(traj)
+    for start, i in zip(starts, ids, strict=True):  # the book's first rule: a win on the board is taken
+        wins = game.winning_cells(tuple(start["board"]), game.X)
+        assert not wins or by_traj[i][0].action in wins
 
 
 @pytest.mark.parametrize(("board", "best", "reward"), [

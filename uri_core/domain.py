@@ -103,6 +103,11 @@ class Domain(ABC):
     @abstractmethod
     def initial_states(self, n: int, seed: int) -> list[dict[str, Any]]: ...
 
+    def sampled_states(self, n: int, seed: int) -> list[dict[str, Any]]:
+        """`n` states drawn from the game's state space where the learner is to move (the paper's section 5.3:
+        initial states "sampled from S"), the starts of the share `rehearse.sampled_starts` of trajectories."""
+        raise ValueError(f"{self.name} samples no states from its state space: set rehearse.sampled_starts to 0")
+
     @abstractmethod
     def state_vector(self, state: dict[str, Any]) -> np.ndarray:
         """A float32 vector of length state_dim, the policy network's input."""

@@ -23,6 +23,7 @@ from pydantic import BaseModel, Field
 from uri_core import prompts
 from uri_core.domain import Domain
 from uri_core.llm.pricing import count_prompt_tokens, price
+from uri_core.rehearse.starts import start_states
 from uri_core.schemas import KINDS
 from uri_core.settings import Settings
 from uri_core.understand.ingest import ingest
@@ -169,7 +170,8 @@ def estimate(settings: Settings, domain: Domain, assumptions: Assumptions | None
         steps = sum(lengths) / len(lengths)
         instantiations = sum(math.ceil(n / reuse) for n in lengths) / len(lengths)
     n_traj = rh.trajectories
-    starts = len({json.dumps(s, sort_keys=True) for s in domain.initial_states(n_traj, settings.seed)})
+    starts = len({json.dumps(s, sort_keys=True)
+                  for s in start_states(domain, n_traj, settings.seed, rh.sampled_starts)})
     state = domain.initial_states(1, settings.seed)[0]
     text = domain.state_text(state)
     code = "x" * a.code_chars

@@ -103,6 +103,9 @@ class RehearseSettings(BaseModel):
     instantiate_reuse: int = Field(default=10, ge=1, description="steps one instantiation of the knowledge serves "
                                    "(the paper reuses it over the horizon)")
     horizon: int = 10
+    sampled_starts: float = Field(default=0.0, ge=0, le=1, description="share of trajectories that start from a "
+                                  "state the game samples from its state space (Domain.sampled_states) instead of "
+                                  "its initial states; 0 starts every trajectory as the paper does")
     dynamics_reward: bool = Field(default=False, description="the dynamics answer carries the reward: one call per "
                                   "step instead of the paper's two (a dynamics and a reward model)")
     trajectories: int = 1500
@@ -190,6 +193,9 @@ PRESETS |= {
         # 40-match table is benchmarks/football_eval.py's
         "evaluate": {"games": 2, "best_k": 2, "behaviour_games": 0, "env": {**_FOOTBALL_EVAL, "max_steps": 300}},
     },
+    # Tic-Tac-Toe's demo starts a share of its trajectories from positions sampled from the reachable ones with
+    # X to move (docs/tictactoe-coverage.md says why): from the empty board alone, its data covers little of the board
+    "tictactoe-demo": {**PRESETS["demo"], "rehearse": {"sampled_starts": 0.5}},
     "football-tiny": {
         "understand": {"max_segments": 12, "max_rounds": 2},
         "rehearse": {"trajectories": 8, "batch_size": 4, "n_ret": 5},

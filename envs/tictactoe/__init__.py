@@ -56,6 +56,15 @@ class TicTacToeDomain(Domain):
             raise ValueError(f"n must be >= 0, got {n}")
         return [game.make_state((0,) * 9, game.X) for _ in range(n)]
 
+    def sampled_states(self, n: int, seed: int) -> list[dict[str, Any]]:
+        """`n` positions drawn uniformly, with replacement, from the 2,423 reachable ones where the game is not
+        over and X is to move (the empty board among them)."""
+        if n < 0:
+            raise ValueError(f"n must be >= 0, got {n}")
+        pool = game.positions_to_move(game.X)
+        picks = np.random.default_rng(seed).integers(len(pool), size=n)
+        return [game.make_state(pool[int(i)], game.X) for i in picks]
+
     def state_vector(self, state: dict[str, Any]) -> np.ndarray:
         board, turn = self._parse(state)
         vec = np.zeros(self.state_dim, dtype=np.float32)

@@ -67,6 +67,30 @@ def value(board: Board, player: int) -> int:
     return max(-value(place(board, c, player), other(player)) for c in cells)
 
 
+@functools.cache
+def reachable_boards() -> tuple[Board, ...]:
+    """Every board that legal play from the empty board reaches (X first, no move after the game is over):
+    5,478, in the order a depth-first walk meets them."""
+    seen: dict[Board, None] = {}
+    stack: list[Board] = [(EMPTY,) * 9]
+    while stack:
+        board = stack.pop()
+        if board in seen:
+            continue
+        seen[board] = None
+        if not is_over(board):
+            turn = to_move(board)
+            stack.extend(place(board, c, turn) for c in reversed(empty_cells(board)))
+    return tuple(seen)
+
+
+@functools.cache
+def positions_to_move(player: int) -> tuple[Board, ...]:
+    """The reachable boards where the game is not over and `player` is to move (X: 2,423, the empty board
+    first)."""
+    return tuple(b for b in reachable_boards() if not is_over(b) and to_move(b) == player)
+
+
 def move_values(board: Board, player: int) -> dict[int, int]:
     """Each legal move's game value for `player`."""
     return {c: -value(place(board, c, player), other(player)) for c in empty_cells(board)}
