@@ -48,6 +48,11 @@ def _slug(name: str) -> str:
     return re.sub(r"[^a-z0-9]+", "-", name.lower()).strip("-")
 
 
+def variant_workspace(workspace: Path, name: str) -> Path:
+    """Where the variant `name` of an ablation run in `workspace` lies (one that changes nothing: `workspace`)."""
+    return workspace / "ablations" / _slug(name)
+
+
 def _run_variants(domain: str, preset: str, model: str | None, workspace: str | None,
                   variants: dict[str, tuple[str | None, dict[str, Any]]], report: str,
                   book: str | None = None) -> list[dict[str, Any]]:
@@ -56,7 +61,7 @@ def _run_variants(domain: str, preset: str, model: str | None, workspace: str | 
     rows: list[dict[str, Any]] = []
     for name, (variant_book, overrides) in variants.items():
         own = variant_book is not None or overrides
-        ws = base.workspace / "ablations" / _slug(name) if own else base.workspace
+        ws = variant_workspace(base.workspace, name) if own else base.workspace
         merged = {**overrides, "llm_cache": str(base.llm_cache_path)}
         settings = settings_for(domain, preset, model, str(ws), merged)
         summary = pipeline_flow.with_options(task_runner=task_runner(settings))(domain, preset, model, str(ws),
@@ -86,6 +91,14 @@ def book_variants(domain: str) -> dict[str, tuple[str | None, dict[str, Any]]]:
 
 
 def run_book_ablations(domain: str, preset: str = "demo", model: str | None = None, workspace: str | None = None,
-                       book: str | None = None) -> list[dict[str, Any]]:
-    """`book` (default: the game's) is the first row; the other books are the game's own variants."""
-    return _run_variants(domain, preset, model, workspace, book_variants(domain), "book_ablations.json", book)
+                       book: str | None = None, only: tuple[str, ...] | None = None,
+                       report: str = "book_ablations.json") -> list[dict[str, Any]]:
+    """`book` (default: the game's) is the first row; the other books are the game's own variants (`only`:
+    those of book_variants named there)."""
+    variants = book_variants(domain)
+    if only is not None:
+        unknown = set(only) - set(variants)
+        if unknown:
+            raise ValueError(f"unknown book variant(s) {sorted(unknown)}; known: {', '.join(variants)}")
+        variants = {k: v for k, v in variants.items() if k in only}
+    return _run_variants(domain, preset, model, workspace, variants, report, book)

@@ -12,6 +12,7 @@ from typer.testing import CliRunner
 from uri_core.domain import load_domain
 from uri_core.estimate import Assumptions, context_lengths, estimate, mean_episode_steps, side_by_side
 from uri_core.llm.pricing import price
+from uri_core.rehearse.starts import start_states
 from uri_core.settings import RoleModel, Settings
 
 FIXED = Assumptions(episode_steps=3.5)
@@ -64,6 +65,13 @@ def test_counts_follow_the_preset(clean_env: Path, ttt) -> None:
     assert p["aggregate"].calls > 0
     # the tiny preset retrieves fewer pieces, so its instantiate prompt is shorter
     assert t["instantiate"].prompt_tokens / t["instantiate"].calls < p["instantiate"].prompt_tokens / p["instantiate"].calls
+
+
+def test_sampled_starts_each_pay_their_own_instantiation(clean_env: Path, ttt) -> None:
+    sampled = _by_role(estimate(Settings(preset="paper", rehearse={"sampled_starts": 1.0}), ttt, FIXED))
+    starts = {tuple(s["board"]) for s in start_states(ttt, 1500, 0, 1.0)}
+    assert 1000 < len(starts) < 1500  # 1,500 draws from 2,423 positions repeat some
+    assert math.isclose(sampled["instantiate"].calls, len(starts) * 3 * 1.1, rel_tol=1e-6)
 
 
 def test_horizon_and_reuse_cut_the_rollout(clean_env: Path, ttt) -> None:

@@ -193,9 +193,11 @@ PRESETS |= {
         # 40-match table is benchmarks/football_eval.py's
         "evaluate": {"games": 2, "best_k": 2, "behaviour_games": 0, "env": {**_FOOTBALL_EVAL, "max_steps": 300}},
     },
-    # Tic-Tac-Toe's demo starts a share of its trajectories from positions sampled from the reachable ones with
-    # X to move (docs/tictactoe-coverage.md says why): from the empty board alone, its data covers little of the board
-    "tictactoe-demo": {**PRESETS["demo"], "rehearse": {"sampled_starts": 0.5}},
+    # Tic-Tac-Toe's demo starts half its trajectories from positions sampled from the reachable ones with X to
+    # move, and trains less conservatively (alpha 1): from the empty board alone its data covers little of the
+    # board, and at alpha 5 a position seen once keeps the move seen there (docs/tictactoe-coverage.md)
+    "tictactoe-demo": {**PRESETS["demo"], "rehearse": {"sampled_starts": 0.5},
+                       "introspect": {**PRESETS["demo"]["introspect"], "alpha": 1.0}},
     "football-tiny": {
         "understand": {"max_segments": 12, "max_rounds": 2},
         "rehearse": {"trajectories": 8, "batch_size": 4, "n_ret": 5},
