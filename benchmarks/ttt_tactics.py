@@ -6,14 +6,14 @@ own pipeline at the demo preset (the book-ablation flow, flows.ablate: each book
 prints, over all 2,423 positions (envs/tictactoe/tactics.py), the share where it takes an available win (1,498
 positions), blocks a must-block (512) and plays a game-theoretically optimal move (exact minimax), beside the
 exact evaluation of the same checkpoint. It also prints what the imaginary data covers: the positions with X to
-move that its rows start from, and the same three shares for the moves the data made there (the behaviour
-policy as the data shows it).
+move that its rows start from, the same three shares for the moves the data made there (the behaviour policy
+as the data shows it), and the policy's shares in the positions the data covers and in those it does not.
 
 --seed sets the training seed (URI_SEED: the rollouts' and the training's); the LLM behaviour policy plays no
 matches unless --behaviour-games says how many (its moves cost LLM calls). --workspaces reads existing
-workspaces (NAME=PATH ...) instead of running; --out writes the rows as JSON lines.
+workspaces (NAME=PATH ...) instead of running; --out writes the rows as JSON lines, --report prints their table.
 
-Run: python benchmarks/ttt_tactics.py [--seed 0] [--workspace runs/ttt-tactics] [--out rows.jsonl]
+Run: python benchmarks/ttt_tactics.py [--seed 0] [--workspace runs/ttt-tactics] [--out rows.jsonl] [--report rows.jsonl]
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from envs.tictactoe import game
 from envs.tictactoe.tactics import DataPlayer, shares_row, tactic_shares
 from uri_core.domain import load_domain
 from uri_core.evaluate import PolicyPlayer
@@ -33,6 +34,7 @@ from uri_core.introspect.policy import load_policy
 from uri_core.rehearse.dataset import read_dataset
 
 BOOKS = ("shipped book", "no book", "contrarian")
+ALL = game.positions_to_move(game.X)
 EXACT = ("random", "minimax", "minimax-noise")
 
 
@@ -67,6 +69,9 @@ def analyse(name: str, workspace: Path) -> dict[str, Any]:
     row = {"book": name, **shares_row(name, tactic_shares(policy)), **exact_evaluation(policy),
            "checkpoint": str(checkpoint.relative_to(workspace)), "transitions": table.num_rows}
     row |= {f"data_{k}": v for k, v in shares_row("data", data_shares).items() if k != "policy"}
+    covered = set(data.boards)
+    for part, boards in (("covered", [b for b in ALL if b in covered]), ("uncovered", [b for b in ALL if b not in covered])):
+        row |= {f"{part}_{k}": v for k, v in shares_row(part, tactic_shares(policy, boards)).items() if k != "policy"}
     return row
 
 
@@ -78,6 +83,17 @@ def run_books(workspace: str, seed: int, behaviour_games: int) -> dict[str, Path
 
     run_book_ablations("tictactoe", "demo", workspace=workspace, only=BOOKS, report="ttt_tactics.json")
     return {name: variant_workspace(Path(workspace).resolve(), name) for name in BOOKS}
+
+
+def split_table(rows: list[dict[str, Any]]) -> str:
+    """The policy's shares in the positions its data starts a row from, and in the others."""
+    out = ["| book | win: covered | win: not covered | block: covered | block: not covered | optimal: covered | "
+           "optimal: not covered |", "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        cells = [f"{r[f'{part}_{t}_share']:.3f} ({r[f'{part}_{t}_positions']})" for t in ("win", "block", "optimal")
+                 for part in ("covered", "uncovered")]
+        out.append(f"| {r['book']} | " + " | ".join(cells) + " |")
+    return "\n".join(out)
 
 
 def table(rows: list[dict[str, Any]]) -> str:
@@ -103,7 +119,14 @@ def main() -> None:
     parser.add_argument("--workspaces", nargs="*", metavar="NAME=PATH",
                         help="analyse these workspaces, do not run the pipelines")
     parser.add_argument("--out", type=Path, help="write the rows here, one JSON line each")
+    parser.add_argument("--report", type=Path, help="print the table of rows an earlier --out wrote, run nothing")
     args = parser.parse_args()
+    if args.report:
+        rows = [json.loads(line) for line in args.report.read_text().splitlines() if line.strip()]
+        print(table(rows))
+        if "covered_win_share" in rows[0]:
+            print("\n" + split_table(rows))
+        return
     started = time.perf_counter()
     if args.workspaces:
         pairs = [w.split("=", 1) for w in args.workspaces]
@@ -115,6 +138,7 @@ def main() -> None:
         found = run_books(args.workspace, args.seed, args.behaviour_games)
     rows = [analyse(name, ws) for name, ws in found.items()]
     print(table(rows))
+    print("\n" + split_table(rows))
     print(f"\nwall time: {time.perf_counter() - started:.0f} s")
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
