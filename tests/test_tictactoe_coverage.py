@@ -201,3 +201,19 @@ def test_the_data_player_is_what_the_rows_did() -> None:
     assert sorted(data.boards) == sorted([WIN, BLOCK])
     shares = tactic_shares(data, data.boards)
     assert shares["win"].share == 0.5 and shares["block"].share == 1.0
+
+
+def test_the_book_ablation_runs_only_the_books_named(clean_env, monkeypatch: pytest.MonkeyPatch) -> None:
+    from pathlib import Path
+
+    from flows import ablate
+
+    ran: dict[str, Any] = {}
+    monkeypatch.setattr(ablate, "_run_variants", lambda domain, preset, model, workspace, variants, report, book:
+                        ran.update(variants=variants, report=report) or [])
+    ablate.run_book_ablations("tictactoe", only=("shipped book", "no book", "contrarian"), report="tactics.json")
+    assert list(ran["variants"]) == ["shipped book", "no book", "contrarian"] and ran["report"] == "tactics.json"
+    assert ran["variants"]["contrarian"][0].endswith("contrarian.md")
+    with pytest.raises(ValueError, match="unknown book variant"):
+        ablate.run_book_ablations("tictactoe", only=("shipped book", "a cookbook"))
+    assert ablate.variant_workspace(Path("/w"), "no book") == Path("/w/ablations/no-book")
