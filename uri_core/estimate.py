@@ -33,6 +33,7 @@ from pydantic import BaseModel, Field
 from uri_core import prompts
 from uri_core.domain import Domain, Opponent
 from uri_core.llm.pricing import count_prompt_tokens, count_text_tokens, price
+from uri_core.rehearse.starts import start_states
 from uri_core.schemas import KINDS
 from uri_core.settings import Settings
 from uri_core.understand.extract import extract_messages
@@ -297,7 +298,7 @@ def estimate(settings: Settings, domain: Domain, assumptions: Assumptions | None
     reuse = max(1, rh.instantiate_reuse)
     instantiations = sum(math.ceil(n / reuse) for n in lengths) / len(lengths)
     n_traj = rh.trajectories
-    starts_list = domain.initial_states(n_traj, settings.seed)
+    starts_list = start_states(domain, n_traj, settings.seed, rh.sampled_starts)
     starts = len({json.dumps(s, sort_keys=True) for s in starts_list})
     pool = played or starts_list
     states = [pool[i * len(pool) // SAMPLE_STATES] for i in range(min(SAMPLE_STATES, len(pool)))]

@@ -142,6 +142,9 @@ class RehearseSettings(BaseModel):
     instantiate_reuse: int = Field(default=10, ge=1, description="steps one instantiation of the knowledge serves "
                                    "(the paper reuses it over the horizon)")
     horizon: int = 10
+    sampled_starts: float = Field(default=0.0, ge=0, le=1, description="share of trajectories that start from a "
+                                  "state the game samples from its state space (Domain.sampled_states) instead of "
+                                  "its initial states; 0 starts every trajectory as the paper does")
     dynamics_reward: bool = Field(default=False, description="the dynamics answer carries the reward: one call per "
                                   "step instead of the paper's two (a dynamics and a reward model)")
     trajectories: int = 1500

@@ -43,6 +43,15 @@ class TicTacToeDomain(Domain):
         measured = yaml.safe_load((_HERE / "estimate.yaml").read_text(encoding="utf-8"))
         return measured.get(preset) or measured["default"]
 
+    def presets(self) -> dict[str, dict[str, Any]]:
+        """The demo starts half its trajectories from positions sampled from the reachable ones with X to move and
+        trains less conservatively (alpha 1): from the empty board alone its data covers little of the board, and
+        at alpha 5 a position seen once keeps the move seen there (docs/tictactoe-coverage.md)."""
+        from uri_core.settings import PRESETS
+        demo = PRESETS["demo"]
+        return {"demo": {**demo, "rehearse": {**demo.get("rehearse", {}), "sampled_starts": 0.5},
+                         "introspect": {**demo["introspect"], "alpha": 1.0}}}
+
     def ablation_books(self) -> dict[str, Path]:
         folder = _HERE / "ablation"
         return {"without strategy": folder / "no_strategy.md", "contrarian": folder / "contrarian.md",
@@ -69,6 +78,15 @@ class TicTacToeDomain(Domain):
         if n < 0:
             raise ValueError(f"n must be >= 0, got {n}")
         return [game.make_state((0,) * 9, game.X) for _ in range(n)]
+
+    def sampled_states(self, n: int, seed: int) -> list[dict[str, Any]]:
+        """`n` positions drawn uniformly, with replacement, from the 2,423 reachable ones where the game is not
+        over and X is to move (the empty board among them)."""
+        if n < 0:
+            raise ValueError(f"n must be >= 0, got {n}")
+        pool = game.positions_to_move(game.X)
+        picks = np.random.default_rng(seed).integers(len(pool), size=n)
+        return [game.make_state(pool[int(i)], game.X) for i in picks]
 
     def state_vector(self, state: dict[str, Any]) -> np.ndarray:
         board, turn = self._parse(state)
