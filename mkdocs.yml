@@ -25,10 +25,13 @@ nav:
       - Realistic answers: realistic-answers.md
       - Beyond one machine: scale-out.md
   - Games:
+      - Tic-Tac-Toe's coverage of the board: tictactoe-coverage.md
       - Google Research Football: football.md
       - Blackjack: blackjack.md
       - Adding a game: adding-a-game.md
-  - The simulated provider: simulated-provider.md
+  - The simulated provider:
+      - Its specification: simulated-provider.md
+      - The reader: reader.md
   - Results:
       - Tic-Tac-Toe: results/tictactoe.md
       - Google Research Football: results/football.md
