@@ -160,7 +160,8 @@ def test_labels_count_a_read_sentence_that_the_reader_split_differently():
 def test_every_label_quotes_its_paraphrase(game):
     folder = ROOT / "envs" / game / "ablation" / "blind"
     files = sorted((folder / "labels").glob("*.labels.txt"))
-    assert len(files) == 3
+    assert [f.name.removesuffix(".labels.txt") for f in files] == sorted(
+        p.stem for p in folder.glob("*.md") if p.name != "HOW.md")  # every paraphrase has its labels
     for labels in files:
         book = _flat((folder / labels.name.replace(".labels.txt", ".md")).read_text(encoding="utf-8"))
         missing = [ln for ln in load_labels(labels) if _flat(ln) not in book]
