@@ -16,6 +16,7 @@ from uri_core.estimate import (
     context_lengths,
     estimate,
     mean_episode_steps,
+    play_random,
     resolve,
     side_by_side,
 )
@@ -227,3 +228,18 @@ def test_answer_sizes_are_the_games_own(clean_env: Path, ttt) -> None:
     per_call = {name: est["dynamics"].completion_tokens / est["dynamics"].calls for name, est in (("f", f), ("t", t))}
     assert 30 < per_call["f"] < 150 and per_call["t"] < 40
     assert f["reward"].completion_tokens / f["reward"].calls < 20
+
+
+def test_trajectories_from_sampled_starts_are_played_from_where_they_start(clean_env: Path, ttt) -> None:
+    """A start drawn from the state space is played from there (the env starts where reset's options say), so
+    its trajectory is what is left of the game, shorter than one from the empty board."""
+    starts = ttt.sampled_states(50, 0)
+    from_starts = play_random(ttt, 10, 0, episodes=50, starts=starts)[0]
+    from_empty = play_random(ttt, 10, 0, episodes=50)[0]
+    assert len(from_starts) == 50
+    for start, n in zip(starts, from_starts, strict=True):
+        assert n <= (sum(1 for v in start["board"] if v == 0) + 1) // 2  # X moves at most every other empty cell
+    assert sum(from_starts) / 50 < sum(from_empty) / 50
+    sampled = _by_role(estimate(Settings(preset="paper", rehearse={"sampled_starts": 1.0}), ttt))
+    empty = _by_role(estimate(Settings(preset="paper"), ttt))
+    assert sampled["policy"].calls < 0.8 * empty["policy"].calls

@@ -138,10 +138,17 @@ class _Counting(Opponent):
         return self.rng.choice(self.domain.legal_actions(state))
 
 
-def play_random(domain: Domain, horizon: int, seed: int, episodes: int = 200) -> tuple[list[int], float,
-                                                                                        list[dict[str, Any]]]:
+def _per_trajectory(lengths: list[int], reuse: int) -> tuple[float, float]:
+    """(steps, instantiations) per trajectory, for trajectories of these lengths."""
+    return sum(lengths) / len(lengths), sum(math.ceil(n / reuse) for n in lengths) / len(lengths)
+
+
+def play_random(domain: Domain, horizon: int, seed: int, episodes: int = 200,
+                starts: list[dict[str, Any]] | None = None) -> tuple[list[int], float, list[dict[str, Any]]]:
     """(learner steps per game, opponent moves per game, states the learner met) of uniform play against a
-    uniform opponent, cut at horizon; ([horizon], 0, []) for a game whose environment is not installed here."""
+    uniform opponent, cut at horizon, from the game's start or, given `starts`, from those states in turn (an
+    env that starts where `reset(options={"state": ...})` says); ([horizon], 0, []) for a game whose environment
+    is not installed here, and ([], 0, []) where it cannot start from a given state."""
     opponent = _Counting(domain, seed)
     try:
         env = domain.make_env(opponent=opponent)
@@ -153,7 +160,15 @@ def play_random(domain: Domain, horizon: int, seed: int, episodes: int = 200) ->
     rng = random.Random(seed)
     lengths, states = [], []
     for episode in range(episodes):
-        _, info = env.reset(seed=seed + episode)
+        start = starts[episode % len(starts)] if starts else None
+        try:
+            _, info = env.reset(seed=seed + episode, options=None if start is None else {"state": start})
+        except (TypeError, ValueError):
+            info = {}
+        if start is not None and (info.get("state") is None or not np.array_equal(
+                domain.state_vector(info["state"]), domain.state_vector(start))):
+            env.close()
+            return [], 0.0, []
         steps = 0
         for _ in range(horizon):
             steps += 1
@@ -292,11 +307,19 @@ def estimate(settings: Settings, domain: Domain, assumptions: Assumptions | None
     lengths, _, played = play_random(domain, rh.horizon, settings.seed)
     if a.episode_steps is not None:
         lengths = [round(min(float(rh.horizon), a.episode_steps))]
-        steps = min(float(rh.horizon), a.episode_steps)
-    else:
-        steps = sum(lengths) / len(lengths)
     reuse = max(1, rh.instantiate_reuse)
-    instantiations = sum(math.ceil(n / reuse) for n in lengths) / len(lengths)
+    steps, instantiations = _per_trajectory(lengths, reuse)
+    if a.episode_steps is not None:
+        steps = min(float(rh.horizon), a.episode_steps)
+    if rh.sampled_starts and a.episode_steps is None:
+        # a start drawn from the state space: random play from such states where the env starts there, else
+        # taken as a position of a random game, whose trajectory is what is left of that game
+        tails = play_random(domain, rh.horizon, settings.seed,
+                            starts=domain.sampled_states(SAMPLE_STATES * 10, settings.seed))[0]
+        tail_steps, tail_inst = _per_trajectory(tails or [n - k for n in lengths for k in range(n)], reuse)
+        share = rh.sampled_starts
+        steps = (1 - share) * steps + share * tail_steps
+        instantiations = (1 - share) * instantiations + share * tail_inst
     n_traj = rh.trajectories
     starts_list = start_states(domain, n_traj, settings.seed, rh.sampled_starts)
     starts = len({json.dumps(s, sort_keys=True) for s in starts_list})

@@ -59,9 +59,16 @@ class TicTacToeEnv(gym.Env):
 
     # ------------------------------------------------------------------ gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """A new game from the empty board, or from the position `options["state"]` (a state of the game, the
+        learner to move)."""
         super().reset(seed=seed)
-        self.board = (0,) * 9
-        self.done = False
+        self.board, self.done = (0,) * 9, False
+        if options and options.get("state") is not None:
+            board, turn = game.parse_state(options["state"])
+            if game.is_over(board) or turn != game.to_move(board):
+                raise ValueError(f"cannot start from {options['state']}: the game is over or it is not that "
+                                 "mark's turn")
+            self.board = tuple(board)
         return self._obs(), self._info()
 
     def step(self, action: Any):

@@ -1,38 +1,38 @@
 # What the simulated provider's answers decide for Tic-Tac-Toe, for uri estimate (uri_core.estimate.Assumptions),
-# per preset (`default` for any other). Measured by benchmarks/estimate_assumptions.py on a demo run of main
-# (seed 0, 20:24); to be measured again on seed 1.
+# per preset (`default` for any other). Measured by benchmarks/estimate_assumptions.py on a demo run
+# of seed 1 (/tmp/ttt-demo-s1) and checked against the demo's own seed 0 (docs/estimate.md).
 default:
-  none_rate: 0.611
+  none_rate: 0.802
   pieces_per_segment:
     policy: 0.2778
     dynamics: 0.2037
-    reward: 0.037
+    reward: 0.0556
   grouped_share: 0.0
   piece_tokens:
     policy: 112.1
     dynamics: 66.2
-    reward: 154.0
-  extract_tokens: 82.1
-  scope_tokens: 57.1
+    reward: 143.3
+  extract_tokens: 49.4
+  scope_tokens: 58.8
   reask_rate:
     extract: 0.0
     aggregate: 0.0
     scope: 0.0
     instantiate: 0.0
-    policy: 0.0201
-    dynamics: 0.06
+    policy: 0.0208
+    dynamics: 0.0562
     reward: 0.0
-    agent: 0.1144
+    agent: 0.0936
   thought_tokens:
-    policy: 6.6
-    dynamics: 16.6
+    policy: 6.7
+    dynamics: 15.8
     reward: 7.1
     agent: 14.8
     instantiate: 0.0
     aggregate: 40.0
-  code_share: 0.858
-  agent_sent_share: 0.1628
-  behaviour_sent_share: 0.8351
+  code_share: 0.861
+  agent_sent_share: 0.1466
+  behaviour_sent_share: 0.8218
 # tiny: measured on a tiny run of this branch, seed 1 (/tmp/rl/tiny-s1), checked on the tiny run of tests/test_pipeline.py (seed 0)
 tiny:
   none_rate: 0.537
