@@ -13,6 +13,7 @@ from typing import Any
 from uri_core import prompts
 from uri_core.domain import load_domain
 from uri_core.llm.gateway import parse_answer
+from uri_core.prompts import extract_messages
 from uri_core.schemas import (
     AgentAnswer,
     AggregateAnswer,
@@ -25,7 +26,6 @@ from uri_core.schemas import (
     Segment,
     stable_id,
 )
-from uri_core.understand.extract import extract_messages
 
 DATA = Path(__file__).parent / "data" / "answers"
 GAMES = ("tictactoe", "football")

@@ -36,7 +36,6 @@ from uri_core.llm.pricing import count_prompt_tokens, count_text_tokens, price
 from uri_core.rehearse.starts import start_states
 from uri_core.schemas import KINDS
 from uri_core.settings import Settings
-from uri_core.understand.extract import extract_messages
 from uri_core.understand.ingest import ingest, spread
 
 ESTIMATED = (("understand", "extract"), ("understand", "aggregate"), ("rehearse", "scope"),
@@ -271,7 +270,7 @@ def estimate(settings: Settings, domain: Domain, assumptions: Assumptions | None
         for i in range(len(segments)):
             for length, p in enumerate(context_lengths(min(bound, i + 1), a.none_rate), start=1):
                 context = segments[i + 1 - length:i + 1]
-                messages = extract_messages(domain, kind, context)
+                messages = prompts.extract_messages(domain, kind, context)
                 add("understand", "extract", p, count_prompt_tokens(model("extract"), messages), a.extract_tokens)
 
     # ---------------------------------------------------------------- understand: aggregate rounds, per kind

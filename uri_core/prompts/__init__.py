@@ -14,9 +14,13 @@ from __future__ import annotations
 import json
 from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from uri_core.domain import SimInfo
+
+if TYPE_CHECKING:
+    from uri_core.domain import Domain
+    from uri_core.schemas import Segment
 
 _DIR = Path(__file__).parent
 
@@ -60,3 +64,9 @@ def build(role: str, info: SimInfo, kind: str | None = None, **sections: Any) ->
     user = f"# Task: {role}\n\n{body}\n\n" + "\n\n".join(tagged)
     system = f"You are {info.task_info} You answer in pure JSON only."
     return [{"role": "system", "content": system}, {"role": "user", "content": user}]
+
+
+def extract_messages(domain: Domain, kind: str, context: list[Segment]) -> list[dict[str, str]]:
+    """The extract prompt: the newest paragraph in <text>, the ones before it still in the context in <context>."""
+    earlier = "\n\n".join(s.text for s in context[:-1]) or None
+    return build("extract", domain.sim_info, kind, context=earlier, text=context[-1].text)

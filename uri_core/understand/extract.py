@@ -10,18 +10,12 @@ again elsewhere in the book is a new piece; merging those is aggregation's job.
 
 from __future__ import annotations
 
-from uri_core import prompts
 from uri_core.domain import Domain
 from uri_core.llm.errors import InvalidAnswerError
 from uri_core.llm.gateway import Gateway
+from uri_core.prompts import extract_messages
 from uri_core.schemas import ExtractAnswer, Knowledge, Segment, stable_id
 from uri_core.settings import Settings
-
-
-def extract_messages(domain: Domain, kind: str, context: list[Segment]) -> list[dict[str, str]]:
-    """The extract prompt: the newest paragraph in <text>, the ones before it still in the context in <context>."""
-    earlier = "\n\n".join(s.text for s in context[:-1]) or None
-    return prompts.build("extract", domain.sim_info, kind, context=earlier, text=context[-1].text)
 
 
 def piece_id(kind: str, round_: int, title: str, code: str, parents: list[str] | None = None) -> str:
