@@ -33,36 +33,36 @@ default:
   code_share: 0.861
   agent_sent_share: 0.1466
   behaviour_sent_share: 0.8218
-# tiny: measured on a tiny run of this branch, seed 1 (/tmp/rl/tiny-s1), checked on the tiny run of tests/test_pipeline.py (seed 0)
+# tiny: measured on a tiny run of main, seed 1 (/tmp/tiny-s1), checked on the tiny run of tests/test_pipeline.py (seed 0)
 tiny:
-  none_rate: 0.537
+  none_rate: 0.815
   pieces_per_segment:
     policy: 0.2222
     dynamics: 0.2222
-    reward: 0.0556
+    reward: 0.1111
   grouped_share: 0.0
   piece_tokens:
     policy: 166.0
     dynamics: 62.8
-    reward: 266.0
-  extract_tokens: 110.9
-  scope_tokens: 75.2
+    reward: 194.0
+  extract_tokens: 56.1
+  scope_tokens: 78.4
   reask_rate:
     extract: 0.0
     aggregate: 0.0
     scope: 0.0
     instantiate: 0.0
     policy: 0.0
-    dynamics: 0.4412
+    dynamics: 0.3333
     reward: 0.0
-    agent: 0.0
+    agent: 0.0204
   thought_tokens:
-    policy: 6.2
-    dynamics: 19.4
-    reward: 7.3
-    agent: 15.0
+    policy: 5.7
+    dynamics: 19.2
+    reward: 7.0
+    agent: 14.8
     instantiate: 0.0
     aggregate: 40.0
-  code_share: 0.992
-  agent_sent_share: 0.78
-  behaviour_sent_share: 0.7204
+  code_share: 0.986
+  agent_sent_share: 0.7123
+  behaviour_sent_share: 0.7962
