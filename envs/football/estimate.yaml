@@ -12,7 +12,7 @@ default:
     policy: 78.6
     dynamics: 75.6
     reward: 62.0
-  extract_tokens: 75.9
+  extract_tokens: 46.9  # measured again on a seed-1 tiny run of the merged code: extraction now answers only what the newest paragraph adds
   scope_tokens: 52.4
   reask_rate:
     extract: 0.0
