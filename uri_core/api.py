@@ -8,7 +8,7 @@ the pseudocode interpreter and the rules below. Anything not named here is inter
 from uri_core.domain import Domain, DomainError, IllegalAction, InvalidState, Opponent, SimInfo
 from uri_core.evaluate import wilson
 from uri_core.llm.sim import SimRequest, SimResponder
-from uri_core.players import LLMAgentPlayer
+from uri_core.players import LLMAgentPlayer, llm_players
 from uri_core.settings import SimSettings
 from uri_core.sim import reader
 from uri_core.sim.describe import describe
@@ -35,5 +35,6 @@ __all__ = [
     "LAST", "Clause", "Domain", "DomainError", "Effects", "IllegalAction", "Interpreter", "InvalidState",
     "LLMAgentPlayer", "Opponent", "SimInfo", "SimRequest", "SimResponder", "SimSettings", "Statement", "Token",
     "aggregate", "agreed", "all_values", "bind_composers", "choose", "choose_open", "compose", "describe",
-    "error_chance", "expand", "extract", "first_value", "knowledge_codes", "reader", "runnable", "wilson",
+    "error_chance", "expand", "extract", "first_value", "knowledge_codes", "llm_players", "reader", "runnable",
+    "wilson",
 ]

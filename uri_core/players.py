@@ -68,3 +68,20 @@ class LLMAgentPlayer(Opponent):
             return int(answer.value.action)
         self.fallbacks += 1
         return int(rng.choice(legal))
+
+
+def llm_players(domain: Domain) -> dict[str, Any]:
+    """The two LLM players of appendix D as a game's player factories: llm-agent (the LLM with the state alone)
+    and llm-rag (it reads the book's passages nearest the state), built from the evaluation's gateway,
+    passages and embedder."""
+    def llm_agent(gateway: Any = None, **_: Any) -> Opponent:
+        if gateway is None:
+            raise ValueError("llm-agent needs a gateway")
+        return LLMAgentPlayer(gateway, domain)
+
+    def llm_rag(gateway: Any = None, passages: Any = None, embedder: Any = None, **_: Any) -> Opponent:
+        if gateway is None or passages is None or embedder is None:
+            raise ValueError("llm-rag needs a gateway, the book's passages and an embedder")
+        return LLMAgentPlayer(gateway, domain, passages=list(passages), embedder=embedder)
+
+    return {"llm-agent": llm_agent, "llm-rag": llm_rag}

@@ -13,7 +13,7 @@ from envs.tictactoe.env import ENV_ID, TicTacToeEnv, register
 from envs.tictactoe.observation import state_from_text
 from envs.tictactoe.players import MinimaxNoisePlayer, MinimaxPlayer, RandomPlayer
 from uri_core.domain import Domain, IllegalAction, InvalidState, Opponent, SimInfo
-from uri_core.players import LLMAgentPlayer
+from uri_core.players import llm_players
 
 register()
 
@@ -159,19 +159,9 @@ class TicTacToeDomain(Domain):
 
     # ------------------------------------------------------------------ the real game
     def opponents(self) -> dict[str, Any]:
-        def llm_agent(gateway: Any = None, **_: Any) -> Opponent:
-            if gateway is None:
-                raise ValueError("llm-agent needs a gateway")
-            return LLMAgentPlayer(gateway, self)
-
-        def llm_rag(gateway: Any = None, passages: Any = None, embedder: Any = None, **_: Any) -> Opponent:
-            if gateway is None or passages is None or embedder is None:
-                raise ValueError("llm-rag needs a gateway, the book's passages and an embedder")
-            return LLMAgentPlayer(gateway, self, passages=list(passages), embedder=embedder)
-
         return {"random": lambda **_: RandomPlayer(), "minimax": lambda **_: MinimaxPlayer(),
                 "minimax-noise": lambda eps=0.3, **_: MinimaxNoisePlayer(eps),
-                "llm-agent": llm_agent, "llm-rag": llm_rag}
+                **llm_players(self)}
 
     def make_env(self, opponent: str | Opponent = "random", **kwargs: Any) -> TicTacToeEnv:
         env_kwargs = {k: kwargs.pop(k) for k in _ENV_KWARGS if k in kwargs}

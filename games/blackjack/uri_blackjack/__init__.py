@@ -17,7 +17,7 @@ from uri_blackjack import state as S
 from uri_blackjack.cards import CARDS, P_CARD, add_card, hand_of
 from uri_blackjack.env import BlackjackStateEnv
 from uri_blackjack.players import Dealer, DealerMimic, OptimalPlayer, RandomPlayer
-from uri_core.api import Domain, IllegalAction, InvalidState, LLMAgentPlayer, Opponent, SimInfo
+from uri_core.api import Domain, IllegalAction, InvalidState, Opponent, SimInfo, llm_players
 
 _HERE = Path(__file__).parent
 _P = np.array([P_CARD[c] for c in CARDS])
@@ -159,18 +159,8 @@ class BlackjackDomain(Domain):
         return {"dealer": lambda **_: Dealer()}
 
     def players(self) -> dict[str, Any]:
-        def llm_agent(gateway: Any = None, **_: Any) -> Opponent:
-            if gateway is None:
-                raise ValueError("llm-agent needs a gateway")
-            return LLMAgentPlayer(gateway, self)
-
-        def llm_rag(gateway: Any = None, passages: Any = None, embedder: Any = None, **_: Any) -> Opponent:
-            if gateway is None or passages is None or embedder is None:
-                raise ValueError("llm-rag needs a gateway, the book's passages and an embedder")
-            return LLMAgentPlayer(gateway, self, passages=list(passages), embedder=embedder)
-
         return {"optimal": lambda **_: OptimalPlayer(), "dealer-mimic": lambda **_: DealerMimic(),
-                "random": lambda **_: RandomPlayer(), "llm-agent": llm_agent, "llm-rag": llm_rag}
+                "random": lambda **_: RandomPlayer(), **llm_players(self)}
 
     def exact_outcome(self, player: Opponent, opponent: Opponent) -> tuple[float, float, float] | None:
         """(win, push, loss) of `player` against Blackjack-v1's dealer over the infinite deck."""
