@@ -53,8 +53,11 @@ def test_unknown_role_preset_field_and_fault_total_are_rejected(clean_env):
         Settings(models={"critic": {"model": "openai/gpt-4o"}})
     with pytest.raises(ValueError, match="unknown role 'critic'"):
         Settings().role("critic", "tictactoe")
-    with pytest.raises(ValidationError, match="unknown preset 'huge'"):
+    with pytest.raises(ValidationError, match="unknown preset 'huge'") as err:
         Settings(preset="huge")
+    assert "tictactoe-demo" in str(err.value)  # a game's own presets are offered too
+    with pytest.raises(ValidationError, match="evaluate.games"):
+        Settings(evaluate={"games": 0})  # refused before any stage runs, not after training
     with pytest.raises(ValidationError, match="concurrencyy"):
         Settings(concurrencyy=3)
     with pytest.raises(ValidationError, match="add up to 1.20"):

@@ -180,7 +180,7 @@ class IntrospectSettings(BaseModel):
 
 
 class EvaluateSettings(BaseModel):
-    games: int = 200
+    games: int = Field(default=200, gt=0, description="matches per opponent that is not evaluated exactly")
     best_k: int = 3
     behaviour_games: int | None = Field(default=None, ge=0, description="matches of the LLM behaviour policy per "
                                         "opponent (default: games; 0: not evaluated); each move costs LLM calls")
@@ -224,6 +224,13 @@ def preset_for(domain: str, preset: str) -> str:
     return f"{domain}-{preset}" if preset in _game_presets(domain) else preset
 
 
+def known_presets() -> list[str]:
+    """The core's presets, then every installed game's own, as `<game>-<preset>`."""
+    from uri_core.domain import domain_names
+
+    return [*PRESETS, *(f"{game}-{p}" for game in domain_names() for p in _game_presets(game))]
+
+
 def preset_settings(name: str) -> dict[str, Any]:
     """The settings of a preset: the core's (PRESETS), or a game's own named `<game>-<preset>`."""
     if name in PRESETS:
@@ -231,8 +238,7 @@ def preset_settings(name: str) -> dict[str, Any]:
     game, _, preset = name.partition("-")
     own = _game_presets(game) if preset else {}
     if preset not in own:
-        known = [*PRESETS, *(f"{game}-{p}" for p in own)]
-        raise ValueError(f"unknown preset {name!r}; choose one of {', '.join(known)}")
+        raise ValueError(f"unknown preset {name!r}; choose one of {', '.join(known_presets())}")
     return own[preset]
 
 
