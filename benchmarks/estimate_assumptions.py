@@ -24,9 +24,9 @@ import yaml
 
 from uri_core.domain import load_domain
 from uri_core.estimate import Assumptions, estimate
-from uri_core.llm.sim import count_tokens
 from uri_core.schemas import KINDS
 from uri_core.settings import Settings, preset_for
+from uri_core.sim.request import count_tokens
 from uri_core.store import Store
 
 

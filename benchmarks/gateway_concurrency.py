@@ -21,8 +21,10 @@ from typing import Any
 from pydantic import BaseModel
 
 from uri_core.llm.gateway import Gateway
-from uri_core.llm.sim import SimEngine, SimRequest
 from uri_core.settings import Settings, SimSettings
+from uri_core.sim.combined import game_responder
+from uri_core.sim.engine import SimEngine
+from uri_core.sim.request import SimRequest
 
 
 class Move(BaseModel):
@@ -76,7 +78,7 @@ def overhead(home: Path, n: int) -> dict[str, float]:
 
     gw = Gateway(Settings(home=home / "overhead"), "bench")
     rm = gw.role_model("policy")
-    engine = SimEngine(SimSettings(), 0)
+    engine = SimEngine(SimSettings(), 0, responders=game_responder)
     kwargs = dict(model=litellm_provider(engine), temperature=rm.temperature, timeout=rm.timeout_s, num_retries=0,
                   response_format={"type": "json_schema", "json_schema": {
                       "name": "Move", "schema": Move.model_json_schema(), "strict": False}})

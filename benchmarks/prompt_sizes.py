@@ -22,9 +22,10 @@ from typing import Any
 from uri_core.domain import Domain, load_domain
 from uri_core.llm.gateway import Answer, parse_answer
 from uri_core.llm.pricing import count_prompt_tokens
-from uri_core.llm.sim import SimEngine
 from uri_core.schemas import KINDS, InstantiateAnswer, PolicyAnswer
 from uri_core.settings import Settings, SimSettings
+from uri_core.sim.combined import game_responder
+from uri_core.sim.engine import SimEngine
 from uri_core.understand.extract import extract_batch
 from uri_core.understand.ingest import ingest
 
@@ -36,7 +37,7 @@ class RecordingGateway:
 
     def __init__(self, domain: Domain) -> None:
         self.domain = domain
-        self.engine = SimEngine(SimSettings(), base_seed=0)
+        self.engine = SimEngine(SimSettings(), base_seed=0, responders=game_responder)
         self.sent: dict[str, list[list[dict[str, str]]]] = {}
 
     def ask(self, role: str, messages: list[dict[str, str]], response_model: Any, seed: int | None = 0) -> Any:

@@ -37,12 +37,13 @@ from uri_core.embed import Embedder
 from uri_core.llm import gateway as gateway_mod
 from uri_core.llm.cache import ResponseCache
 from uri_core.llm.gateway import Gateway
-from uri_core.llm.sim import SimEngine
 from uri_core.rehearse.retrieve import Retriever
 from uri_core.rehearse.rollout import Rehearsal, rollout_batch, trajectory_ids
 from uri_core.rehearse.scope import scope_kind, scope_text
 from uri_core.schemas import KINDS
 from uri_core.settings import Settings, preset_for
+from uri_core.sim.combined import game_responder
+from uri_core.sim.engine import SimEngine
 from uri_core.store import Store
 from uri_core.understand.aggregate import aggregate_round, piece_text, should_stop
 from uri_core.understand.extract import extract_batch
@@ -187,7 +188,7 @@ def run_once(settings: Settings, domain_name: str, cache_path: Path, n: int) -> 
 
 def direct_simulator(settings: Settings, requests: list[tuple[str, list[dict[str, Any]], int | None]]) -> float:
     """CPU seconds for a fresh SimEngine to answer the run's requests, one after another."""
-    engine = SimEngine(settings.sim, settings.seed)
+    engine = SimEngine(settings.sim, settings.seed, responders=game_responder)
     for domain, messages, seed in requests[:5]:
         engine.content(domain, messages, seed)  # loads the game's responder
     start = time.process_time()

@@ -35,9 +35,9 @@ from gateway_concurrency import BenchResponder, Move, messages  # noqa: E402
 from uri_core import postgres_server  # noqa: E402
 from uri_core.llm.cache import ResponseCache  # noqa: E402
 from uri_core.llm.gateway import Gateway  # noqa: E402
-from uri_core.llm.sim import SimEngine  # noqa: E402
-from uri_core.llm.sim_server import free_port  # noqa: E402
 from uri_core.settings import Settings  # noqa: E402
+from uri_core.sim.engine import SimEngine  # noqa: E402
+from uri_core.sim.server import free_port  # noqa: E402
 
 CONCURRENCY = 16
 LATENCIES = (0.0, 0.05)

@@ -210,9 +210,10 @@ def sim_server(host: str = typer.Option("127.0.0.1", help="a loopback address"),
     """The simulated provider as an OpenAI-compatible endpoint: point any client at http://HOST:PORT/v1.
 
     Error rates and faults come from the settings (URI_SIM__*, e.g. URI_SIM__EXCEPTION_RATE=0.05)."""
-    from uri_core.llm.sim import SimEngine
-    from uri_core.llm.sim_server import SimApp, SimServer, check_loopback
     from uri_core.settings import load_settings
+    from uri_core.sim.combined import game_responder
+    from uri_core.sim.engine import SimEngine
+    from uri_core.sim.server import SimApp, SimServer, check_loopback
 
     try:
         check_loopback(host)
@@ -220,7 +221,7 @@ def sim_server(host: str = typer.Option("127.0.0.1", help="a loopback address"),
         fail(str(err))
     settings = load_settings()
     domain = domain or _first_game()
-    server = SimServer(SimApp(SimEngine(settings.sim, settings.seed), domain, api_key), host, port, log_level="info")
+    server = SimServer(SimApp(SimEngine(settings.sim, settings.seed, responders=game_responder), domain, api_key), host, port, log_level="info")
     console.print(f"sim-server for {domain!r} on {server.url} (model openai/sim-{domain}, api_base {server.url})")
     server.serve()
 
@@ -237,7 +238,7 @@ def local_server(model: str = typer.Option("local/smollm2", help="local/<alias> 
 
     from uri_core.llm.errors import ProviderError
     from uri_core.llm.local_server import LocalApp
-    from uri_core.llm.sim_server import check_loopback
+    from uri_core.sim.server import check_loopback
 
     try:
         check_loopback(host)

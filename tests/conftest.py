@@ -16,8 +16,9 @@ import pytest
 from pydantic import BaseModel
 
 from uri_core.llm.gateway import Gateway
-from uri_core.llm.sim import SimEngine, SimRequest
 from uri_core.settings import Settings, SimSettings
+from uri_core.sim.engine import SimEngine
+from uri_core.sim.request import SimRequest
 
 
 def _keep_absl_off_pytest_capture() -> None:
@@ -172,7 +173,7 @@ def postgres() -> Any:
     import tempfile
 
     from uri_core import postgres_server
-    from uri_core.llm.sim_server import free_port
+    from uri_core.sim.server import free_port
 
     try:
         postgres_server.bindir()

@@ -20,9 +20,9 @@ from uri_blackjack.state import HIT, STICK, make_state, state_text  # noqa: E402
 
 from uri_core.domain import InvalidState, Opponent, load_domain  # noqa: E402
 from uri_core.evaluate import exact_match, load_player, play_match  # noqa: E402
-from uri_core.llm.sim import SimRequest  # noqa: E402
 from uri_core.settings import SimSettings  # noqa: E402
 from uri_core.sim import reader  # noqa: E402
+from uri_core.sim.request import SimRequest  # noqa: E402
 
 DOMAIN: BlackjackDomain = load_domain("blackjack")  # type: ignore[assignment]
 DEALER = DOMAIN.opponents()["dealer"]()

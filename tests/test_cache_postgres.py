@@ -123,7 +123,7 @@ import sys
 sys.path.insert(0, {tests!r})
 from conftest import EchoAnswer, EchoResponder, prompt
 from uri_core.llm.gateway import Gateway
-from uri_core.llm.sim import SimEngine
+from uri_core.sim.engine import SimEngine
 from uri_core.settings import Settings
 
 SimEngine.responder = lambda self, domain: EchoResponder()

@@ -26,9 +26,10 @@ from uri_core.domain import InvalidState, domain_names, load_domain
 from uri_core.llm.gateway import parse_answer_extras
 from uri_core.llm.pricing import count_text_tokens
 from uri_core.llm.roles import ROLE_DEFAULTS
-from uri_core.llm.sim import SimEngine
 from uri_core.schemas import KINDS
 from uri_core.settings import SimSettings
+from uri_core.sim.combined import game_responder
+from uri_core.sim.engine import SimEngine
 from uri_core.sim.pseudocode import frozen
 from uri_core.sim.rules import Effects, runnable
 
@@ -52,7 +53,7 @@ def football_action(codes: list[str], state: dict, seed: int = 0) -> tuple[int, 
 
 def sim_answer(game: str, role: str) -> dict:
     """What the simulated provider answers to the same prompt."""
-    return json.loads(SimEngine(STRICT).content(game, rendered(game, role), seed=0))
+    return json.loads(SimEngine(STRICT, responders=game_responder).content(game, rendered(game, role), seed=0))
 
 
 # ---------------------------------------------------------------- every answer validates

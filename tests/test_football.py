@@ -16,9 +16,9 @@ from envs.football import state as S
 from envs.football.rules import RuleBasedAI, View, ZoneRuleBasedAI, decide, overrides, touched_last
 from envs.football.sim import FootballResponder, imagine
 from uri_core.domain import IllegalAction, InvalidState, SimInfo, load_domain
-from uri_core.llm.sim import SimRequest, parse_request
 from uri_core.prompts import build
 from uri_core.settings import SimSettings
+from uri_core.sim.request import SimRequest, parse_request
 
 DOMAIN = FootballDomain()
 QUIET = SimSettings(policy_random_rate=0.0, dynamics_error_rate=0.0, reward_error_rate=0.0, illegal_action_rate=0.0)

@@ -20,11 +20,11 @@ from envs.football import FootballDomain
 from envs.football import primitives as P
 from envs.football import state as S
 from envs.football.sim import GRAMMAR, PARAMS, FootballResponder, imagine, mirror, policy_action
-from uri_core.llm.sim import parse_request
 from uri_core.prompts import build
 from uri_core.settings import SimSettings
 from uri_core.sim import reader
 from uri_core.sim.report import reading_report
+from uri_core.sim.request import parse_request
 from uri_core.sim.rules import compose
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -90,7 +90,7 @@ def act(state, knowledge, seed=0) -> int:
 SIM_MODULES = ["envs/football/sim.py", "envs/football/reading.py", "envs/football/primitives.py"]
 # post_process: the mechanics sim_info states, which complete a dynamics answer's key fields
 ALLOWED = {"envs.football.primitives", "envs.football.reading", "envs.football.state", "envs.football.post_process",
-           "uri_core.sim", "uri_core.llm.sim", "uri_core.settings", "uri_core.domain"}
+           "uri_core.sim", "uri_core.settings", "uri_core.domain"}
 
 
 @pytest.mark.parametrize("path", SIM_MODULES)

@@ -16,7 +16,8 @@ from conftest import EchoAnswer, prompt
 from uri_core.llm.cache import ResponseCache
 from uri_core.llm.errors import InvalidAnswerError, MissingCredentialsError, ProviderError
 from uri_core.llm.gateway import AnswerRejected
-from uri_core.llm.sim import SimEngine, count_tokens
+from uri_core.sim.engine import SimEngine
+from uri_core.sim.request import count_tokens
 
 TESTS = Path(__file__).parent
 
@@ -154,7 +155,7 @@ import json, sys
 sys.path.insert(0, {tests!r})
 from conftest import EchoAnswer, EchoResponder, prompt
 from uri_core.llm.gateway import Gateway
-from uri_core.llm.sim import SimEngine
+from uri_core.sim.engine import SimEngine
 from uri_core.settings import Settings
 SimEngine.responder = lambda self, domain: EchoResponder()
 gw = Gateway(Settings(), "toy")

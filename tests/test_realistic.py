@@ -14,10 +14,12 @@ from envs.football.sim import FootballResponder
 from envs.tictactoe.sim import TicTacToeResponder
 from uri_core.domain import InvalidState, load_domain
 from uri_core.llm.gateway import parse_answer_extras
-from uri_core.llm.sim import SimEngine
-from uri_core.llm.sim_realistic import REFUSAL, draw, first_room, write
 from uri_core.schemas import ExtractAnswer, RewardAnswer
-from uri_core.settings import REALISTIC_DEVIATIONS, RealisticSettings, Settings, SimSettings
+from uri_core.settings import Settings, SimSettings
+from uri_core.sim.combined import game_responder
+from uri_core.sim.engine import SimEngine
+from uri_core.sim.realistic import REFUSAL, draw, first_room, write
+from uri_core.sim.settings import REALISTIC_DEVIATIONS, RealisticSettings
 
 TOLERATED = ("think", "prose", "fence", "extra_key", "case")
 EXTRACT = {"status": "knowledge", "thought": "a rule", "snippets": [{"title": "take the centre",
@@ -198,8 +200,9 @@ def test_refusals_and_cut_answers_are_asked_again_and_counted(make_gateway) -> N
 def test_the_engine_keeps_the_clean_answer_under_every_deviation_of_form() -> None:
     from conftest import EchoResponder
 
-    clean, realistic = SimEngine(SimSettings()), SimEngine(SimSettings(realistic={"rate": 1.0, "refusal": 0.0,
-                                                                                  "cut": 0.0}))
+    realistic_settings = SimSettings(realistic={"rate": 1.0, "refusal": 0.0, "cut": 0.0})
+    clean = SimEngine(SimSettings(), responders=game_responder)
+    realistic = SimEngine(realistic_settings, responders=game_responder)
     for e in (clean, realistic):
         e._responders["toy"] = EchoResponder()
     msgs = prompt(echo="e")

@@ -23,8 +23,6 @@ from uri_core.domain import Opponent, load_domain
 from uri_core.embed import Embedder
 from uri_core.llm.cache import ResponseCache
 from uri_core.llm.gateway import Gateway
-from uri_core.llm.sim import SimEngine, SimRequest
-from uri_core.llm.sim_combined import WithCombinedRole
 from uri_core.rehearse.retrieve import Retriever
 from uri_core.rehearse.rollout import Rehearsal, rollout, rollout_batch, trajectory_ids
 from uri_core.rehearse.scope import scope_kind, scope_text
@@ -32,6 +30,9 @@ from uri_core.rehearse.starts import start_states
 from uri_core.schemas import KINDS, Knowledge, Transition
 from uri_core.settings import RehearseSettings, Settings, SimSettings
 from uri_core.sim import reader
+from uri_core.sim.combined import WithCombinedRole
+from uri_core.sim.engine import SimEngine
+from uri_core.sim.request import SimRequest
 from uri_core.store import Store
 from uri_core.understand.aggregate import piece_text
 

@@ -8,12 +8,14 @@ from collections import Counter
 import pytest
 from conftest import EchoResponder, prompt
 
-from uri_core.llm.sim import FAULTS, SimEngine, SimFault, parse_request, ping_messages
 from uri_core.settings import SimSettings
+from uri_core.sim.combined import game_responder
+from uri_core.sim.engine import FAULTS, SimEngine, SimFault
+from uri_core.sim.request import parse_request, ping_messages
 
 
 def engine(base_seed: int = 0, **sim) -> SimEngine:
-    e = SimEngine(SimSettings(**sim), base_seed)
+    e = SimEngine(SimSettings(**sim), base_seed, responders=game_responder)
     e._responders["toy"] = EchoResponder()
     return e
 
@@ -74,4 +76,4 @@ def test_requests_are_read_from_heading_sections_and_feedback():
 
 
 def test_ping_is_answered_without_a_responder():
-    assert json.loads(SimEngine(SimSettings()).answer_sync("no-such-game", ping_messages(), None).text) == {"ok": True}
+    assert json.loads(SimEngine(SimSettings(), responders=game_responder).answer_sync("no-such-game", ping_messages(), None).text) == {"ok": True}

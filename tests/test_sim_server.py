@@ -8,9 +8,10 @@ import pytest
 from conftest import EchoAnswer, prompt
 
 from uri_core.llm.errors import ProviderError
-from uri_core.llm.sim import SimEngine
-from uri_core.llm.sim_server import SimApp, SimServer
 from uri_core.settings import SimSettings
+from uri_core.sim.combined import game_responder
+from uri_core.sim.engine import SimEngine
+from uri_core.sim.server import SimApp, SimServer
 
 KEY = "sk-test-sim-server-key"
 
@@ -20,7 +21,7 @@ def serve(echo_sim):
     servers = []
 
     def start(api_key: str | None = KEY, **sim) -> tuple[SimApp, SimServer]:
-        app = SimApp(SimEngine(SimSettings(**sim), base_seed=0), "toy", api_key=api_key)
+        app = SimApp(SimEngine(SimSettings(**sim), base_seed=0, responders=game_responder), "toy", api_key=api_key)
         servers.append(SimServer(app).start())
         return app, servers[-1]
 
@@ -77,7 +78,7 @@ def test_models_route_and_clear_errors_for_bad_requests(serve):
 
 
 def test_binds_loopback_only(echo_sim):
-    app = SimApp(SimEngine(SimSettings()), "toy")
+    app = SimApp(SimEngine(SimSettings(), responders=game_responder), "toy")
     for host in ("0.0.0.0", "192.168.1.4", "example.org"):
         with pytest.raises(ValueError, match="loopback"):
             SimServer(app, host=host)

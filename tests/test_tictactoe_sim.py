@@ -19,7 +19,6 @@ from envs.tictactoe import game
 from envs.tictactoe.sim import GRAMMAR, TicTacToeResponder
 from uri_core.domain import InvalidState, load_domain
 from uri_core.llm.gateway import parse_answer
-from uri_core.llm.sim import parse_request
 from uri_core.prompts import build
 from uri_core.schemas import (
     AgentAnswer,
@@ -34,6 +33,7 @@ from uri_core.schemas import (
 )
 from uri_core.settings import SimSettings
 from uri_core.sim import reader
+from uri_core.sim.request import parse_request
 
 D = load_domain("tictactoe")
 R = TicTacToeResponder()
@@ -78,11 +78,15 @@ WIN_AND_THREAT = {"board": [1, 1, 0, 2, 2, 0, 0, 0, 0], "player_turn": 1}   # X 
 
 # ---------------------------------------------------------------- the import rule
 
+# the provider's frame (the request, the engine and its faults, the combined role, the HTTP server) may import
+# the gateway's errors and the game contract; the modules that reason about a prompt may not
+FRAME = {"request.py", "engine.py", "combined.py", "realistic.py", "server.py", "settings.py"}
 SIM_MODULES = ["envs/tictactoe/sim.py", "envs/tictactoe/reading.py", "envs/tictactoe/primitives.py",
-               *sorted(str(p.relative_to(ROOT)) for p in (ROOT / "uri_core" / "sim").glob("*.py"))]
+               *sorted(str(p.relative_to(ROOT)) for p in (ROOT / "uri_core" / "sim").glob("*.py")
+                       if p.name not in FRAME)]
 # the observation module reads the prompt's state text back, no more
 ALLOWED = {"envs.tictactoe.primitives", "envs.tictactoe.reading", "envs.tictactoe.observation", "uri_core.sim",
-           "uri_core.llm.sim", "uri_core.settings"}
+           "uri_core.settings"}
 
 
 @pytest.mark.parametrize("path", SIM_MODULES)

@@ -14,11 +14,11 @@ from uri_core.domain import load_domain
 from uri_core.embed import Embedder
 from uri_core.llm.cache import ResponseCache
 from uri_core.llm.gateway import Gateway
-from uri_core.llm.sim import parse_request
 from uri_core.prompts import extract_messages
 from uri_core.schemas import KINDS, Knowledge, Segment, stable_id
 from uri_core.settings import Settings, UnderstandSettings
 from uri_core.sim import reader
+from uri_core.sim.request import parse_request
 from uri_core.store import Store
 from uri_core.understand.aggregate import aggregate_round, piece_text, should_stop, similarity_groups
 from uri_core.understand.extract import extract_batch

@@ -7,13 +7,12 @@ the pseudocode interpreter and the rules below. Anything not named here is inter
 
 from uri_core.domain import Domain, DomainError, IllegalAction, InvalidState, Opponent, SimInfo
 from uri_core.evaluate import wilson
-from uri_core.llm.sim import SimRequest, SimResponder
 from uri_core.players import LLMAgentPlayer, llm_players
-from uri_core.settings import SimSettings
 from uri_core.sim import reader
 from uri_core.sim.describe import describe
 from uri_core.sim.pseudocode import Interpreter
 from uri_core.sim.reader import Clause, Statement, Token
+from uri_core.sim.request import SimRequest, SimResponder
 from uri_core.sim.roles import aggregate, extract
 from uri_core.sim.rules import (
     LAST,
@@ -30,6 +29,7 @@ from uri_core.sim.rules import (
     knowledge_codes,
     runnable,
 )
+from uri_core.sim.settings import SimSettings
 
 __all__ = [
     "LAST", "Clause", "Domain", "DomainError", "Effects", "IllegalAction", "Interpreter", "InvalidState",

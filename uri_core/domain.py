@@ -40,7 +40,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 if TYPE_CHECKING:
     import gymnasium
 
-    from uri_core.llm.sim import SimResponder
+    from uri_core.sim.request import SimResponder
 
 
 class DomainError(ValueError):

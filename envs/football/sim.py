@@ -54,10 +54,10 @@ from envs.football.state import (
     game_time,
 )
 from uri_core.domain import InvalidState
-from uri_core.llm.sim import SimRequest
 from uri_core.settings import SimSettings
 from uri_core.sim import reader
 from uri_core.sim.pseudocode import Interpreter, InterpretError, frozen, functions
+from uri_core.sim.request import SimRequest
 from uri_core.sim.roles import aggregate, extract
 from uri_core.sim.rules import (
     Effects,

@@ -18,11 +18,11 @@ from typing import Any
 from envs.tictactoe import primitives as P
 from envs.tictactoe.observation import state_from_text
 from envs.tictactoe.reading import TicTacToeGrammar
-from uri_core.llm.sim import SimRequest
 from uri_core.settings import SimSettings
 from uri_core.sim import reader
 from uri_core.sim.describe import describe
 from uri_core.sim.pseudocode import Interpreter
+from uri_core.sim.request import SimRequest
 from uri_core.sim.roles import aggregate, extract
 from uri_core.sim.rules import (
     Effects,

@@ -37,8 +37,8 @@ from uri_core.llm.errors import (
     ProviderError,
 )
 from uri_core.llm.providers import SIM_PREFIX, litellm_reply, register_local_provider, sim_client
-from uri_core.llm.sim import PingAnswer, ping_messages
 from uri_core.settings import RoleModel, Settings
+from uri_core.sim.request import PingAnswer, ping_messages
 
 log = logging.getLogger("uri.llm")
 litellm.suppress_debug_info = True

@@ -36,7 +36,7 @@ def count_prompt_tokens(model: str, messages: list[dict[str, str]]) -> int:
     """Prompt tokens as the run will count them: the simulator's 4 characters a token, litellm's tokenizer
     for the rest (the model's own where litellm has it, cl100k otherwise)."""
     if model.startswith("sim/"):
-        from uri_core.llm.sim import count_tokens
+        from uri_core.sim.request import count_tokens
         return sum(count_tokens(str(m.get("content", ""))) for m in messages)
     import litellm
 

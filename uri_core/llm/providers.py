@@ -19,8 +19,10 @@ import httpx
 import litellm
 from litellm.llms.custom_llm import CustomLLM
 
-from uri_core.llm.sim import SimEngine, SimFault, count_tokens
 from uri_core.settings import Settings
+from uri_core.sim.combined import game_responder
+from uri_core.sim.engine import SimEngine, SimFault
+from uri_core.sim.request import count_tokens
 
 SIM_PREFIX = "sim/"
 
@@ -83,7 +85,7 @@ class SimClient:
 
 
 def sim_client(settings: Settings) -> SimClient:
-    return SimClient(SimEngine(settings.sim, settings.seed))
+    return SimClient(SimEngine(settings.sim, settings.seed, responders=game_responder))
 
 
 def _set_provider(name: str, handler: CustomLLM) -> None:

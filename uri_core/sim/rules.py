@@ -28,8 +28,8 @@ from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from uri_core.settings import SimSettings
 from uri_core.sim.pseudocode import Function, Interpreter, InterpretError, constant, functions, parse
+from uri_core.sim.settings import SimSettings
 
 LAST = 100        # "last", "as a last resort", "otherwise"
 UNRANKED = 50     # no order word: between the numbered ranks and the last ones

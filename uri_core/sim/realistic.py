@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from uri_core.llm.roles import ROLE_DEFAULTS
-from uri_core.settings import REALISTIC_DEVIATIONS, RealisticSettings
+from uri_core.sim.settings import REALISTIC_DEVIATIONS, RealisticSettings
 
 # Deviations that change what the answer says, not only how it is written: a re-ask they cause is a correction
 # of the form, after which the model keeps its content (the simulator's attempt does not advance).
@@ -28,7 +28,7 @@ REFUSAL = "I'm sorry, but I can't help with that request. Let me know if there i
 _THINK = ("<think>\nThe knowledge above decides this. In code it reads:\n```python\nif rule_applies(state):\n"
           "    answer = {'decided': True}\n```\nSo I write the answer in the required JSON format.\n</think>\n")
 _RAMBLE = "Let me weigh every piece of the knowledge once more against the state before I answer. "
-CHARS_PER_TOKEN = 4  # the simulator's token count (uri_core.llm.sim.count_tokens)
+CHARS_PER_TOKEN = 4  # the simulator's token count (uri_core.sim.request.count_tokens)
 SIM_FAULT = "sim_fault"  # what the simulator injected (uri_core.rehearse.rollout.sim_fault)
 
 Slip = Callable[[dict[str, Any], random.Random], dict[str, Any]]

@@ -5,6 +5,9 @@ A model answering both parts reads each part's knowledge for that part: here the
 answer to the request, then its own reward answer about the next state that answer gave (as the game
 completes and writes it, as the rollout shows a reward model the next observation). Every other role goes
 to the game's responder unchanged.
+
+`game_responder` is the simulated provider's responder of a registered game, the combined role included: the
+factory uri_core.sim.engine.SimEngine is given.
 """
 
 from __future__ import annotations
@@ -15,10 +18,11 @@ import random
 import re
 from typing import TYPE_CHECKING, Any
 
+from uri_core.domain import Domain, DomainError, load_domain
+
 if TYPE_CHECKING:
-    from uri_core.domain import Domain
-    from uri_core.llm.sim import SimRequest, SimResponder
-    from uri_core.settings import SimSettings
+    from uri_core.sim.request import SimRequest, SimResponder
+    from uri_core.sim.settings import SimSettings
 
 COMBINED_ROLE = "dynamics_reward"
 
@@ -26,13 +30,11 @@ COMBINED_ROLE = "dynamics_reward"
 class WithCombinedRole:
     def __init__(self, responder: SimResponder, domain: Domain) -> None:
         self.responder, self.domain = responder, domain
-        # the realistic mode's state-format slips are the game's (uri_core.llm.sim_realistic)
+        # the realistic mode's state-format slips are the game's (uri_core.sim.realistic)
         self.slip_state = getattr(responder, "slip_state", None)
 
     def next_observation(self, sections: dict[str, str], proposed: Any) -> str:
         """The next state of the dynamics part as the game writes it; its JSON where the game cannot make one."""
-        from uri_core.domain import DomainError
-
         try:
             state = self.domain.state_from_text(sections.get("observation", ""))
             action = int(re.search(r"-?\d+", sections.get("action", ""))[0])  # type: ignore[index]
@@ -54,3 +56,12 @@ class WithCombinedRole:
         answer = {**dynamics, "thought": thought, "reward": reward.get("reward")}
         fault = ",".join(f for f in (dynamics.get("sim_fault"), reward.get("sim_fault")) if f)
         return {**answer, "sim_fault": fault} if fault else answer
+
+
+def game_responder(name: str) -> WithCombinedRole:
+    """The simulated responder of the registered game `name`, answering the combined role too."""
+    game = load_domain(name)
+    responder = game.sim_responder()
+    if responder is None:
+        raise ValueError(f"{name} has no simulated responder: run it with a real model (--model)")
+    return WithCombinedRole(responder, game)

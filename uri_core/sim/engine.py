@@ -1,10 +1,10 @@
-"""The offline simulated provider `sim/<domain>`: an honest stand-in for every LLM role.
+"""The offline simulated provider `sim/<game>`: an honest stand-in for every LLM role.
 
-It answers only from what the prompt holds: the role from the prompt's `# Task:` heading, the
-inputs from its tagged sections (<text>, <knowledge>, <observation> ...). The game supplies the
-answers through its SimResponder; this frame adds determinism (the same request and seed give the
-same answer), the configured error rates, fault injection (latency, malformed JSON, errors) and, in its
-realistic-answers mode, answers written the way real models write them (uri_core.llm.sim_realistic).
+The game supplies the answers through its SimResponder (uri_core.sim.request), which the engine is given a
+factory for (uri_core.sim.combined.game_responder for the registered games); the engine adds determinism (the
+same request and seed give the same answer), the configured error rates, fault injection (latency, malformed
+JSON, errors) and, in its realistic-answers mode, answers written the way real models write them
+(uri_core.sim.realistic).
 """
 
 from __future__ import annotations
@@ -14,21 +14,17 @@ import dataclasses
 import hashlib
 import json
 import random
-import re
 import threading
 from collections import Counter
-from dataclasses import dataclass, field
-from typing import Any, Protocol
-
-from pydantic import BaseModel
+from collections.abc import Callable
+from typing import Any
 
 from uri_core.llm.errors import FORMAT_ERROR
-from uri_core.llm.sim_realistic import Written, deviation_rng, draw, write
-from uri_core.settings import SimSettings
+from uri_core.sim.realistic import Written, deviation_rng, draw, write
+from uri_core.sim.request import PING_ROLE, SECTION, SimRequest, SimResponder, parse_request
+from uri_core.sim.settings import SimSettings
 
-_HEADING = re.compile(r"^# Task: (?P<role>[a-z_]+)\b", re.MULTILINE)
-# A section is a tag alone on its line, the body, and the closing tag alone on its line.
-_SECTION = re.compile(r"^<(?P<tag>[a-z_]+)>\n(?P<body>.*?)\n</(?P=tag)>$", re.DOTALL | re.MULTILINE)
+FAULTS = ("malformed", "error", "rate_limit", "stall", "drop")
 
 
 class SimFault(Exception):
@@ -40,62 +36,6 @@ class SimFault(Exception):
         self.retry_after = retry_after
 
 
-@dataclass
-class SimRequest:
-    role: str
-    sections: dict[str, str]
-    feedback: str | None = None
-    attempt: int = 0
-    seed: int | None = None
-    messages: list[dict[str, Any]] = field(default_factory=list)
-
-    def json(self, tag: str, default: Any = None) -> Any:
-        """A section parsed as JSON, or `default` when absent."""
-        body = self.sections.get(tag)
-        return default if body is None else json.loads(body)
-
-    def knowledge_text(self) -> str:
-        """The <knowledge> section as plain text: a JSON list of pieces becomes their titles and code."""
-        body = self.sections.get("knowledge", "")
-        try:
-            items = json.loads(body)
-        except (json.JSONDecodeError, TypeError):
-            return body
-        if isinstance(items, list):
-            return "\n".join(f"{i.get('title', '')}\n{i.get('code', '')}" if isinstance(i, dict) else str(i)
-                             for i in items)
-        return items if isinstance(items, str) else json.dumps(items)
-
-
-class SimResponder(Protocol):
-    """Implemented by each game: the answer (a JSON-able dict) for one request. It may also have
-    `slip_state(state, rng) -> state`: a next state written in a model's own format rather than the game's, for
-    the realistic mode's state-format slips (a game without it gets none)."""
-
-    def respond(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]: ...
-
-
-def parse_request(messages: list[dict[str, Any]], seed: int | None = None) -> SimRequest:
-    user = [m for m in messages if m.get("role") == "user"]
-    if not user:
-        raise ValueError("the simulated provider needs a user message")
-    first = str(user[0].get("content", ""))
-    heading = _HEADING.search(first)
-    if heading is None:
-        raise ValueError("the simulated provider needs a '# Task: <role>' heading in the first user message")
-    sections = {m["tag"]: m["body"] for m in _SECTION.finditer(first)}
-    feedbacks = []
-    for message in user[1:]:
-        found = _SECTION.search(str(message.get("content", "")))
-        if found and found["tag"] == "feedback":
-            feedbacks.append(found["body"])
-    # Only rejections of the content count as a new attempt: after a format error (a truncated
-    # answer, say) the simulator gives the same answer it would have given the first time.
-    attempt = sum(1 for f in feedbacks if FORMAT_ERROR not in f)
-    return SimRequest(role=heading["role"], sections=sections, feedback=feedbacks[-1] if feedbacks else None,
-                      attempt=attempt, seed=seed, messages=messages)
-
-
 def request_rng(base_seed: int, domain: str, request: SimRequest) -> random.Random:
     """The answer's random stream: a function of the original prompt, the call's seed and the attempt."""
     first = [m for m in request.messages if m.get("role") != "assistant"][:2]
@@ -104,32 +44,16 @@ def request_rng(base_seed: int, domain: str, request: SimRequest) -> random.Rand
     return random.Random(int.from_bytes(hashlib.sha256(blob).digest()[:8], "big"))
 
 
-def count_tokens(text: str) -> int:
-    """A rough count (4 characters a token), enough for the simulator's usage figures."""
-    return max(1, len(text) // 4)
-
-
-PING_ROLE = "ping"
-FAULTS = ("malformed", "error", "rate_limit", "stall", "drop")
-
-
-class PingAnswer(BaseModel):
-    ok: bool
-
-
-def ping_messages() -> list[dict[str, str]]:
-    """A tiny request every model can answer and the simulator answers itself (uri doctor)."""
-    return [{"role": "system", "content": "You answer in pure JSON only."},
-            {"role": "user", "content": f"# Task: {PING_ROLE}\n\nReply with exactly this JSON object: "
-                                        '{"ok": true}'}]
-
-
 class SimEngine:
     """Turns a chat request into an answer string, with faults. Shared by the litellm provider and sim-server."""
 
-    def __init__(self, sim: SimSettings, base_seed: int = 0) -> None:
+    def __init__(self, sim: SimSettings, base_seed: int = 0, *,
+                 responders: Callable[[str], SimResponder]) -> None:
+        """`responders` gives the responder of a game by name (uri_core.sim.combined.game_responder for the
+        registered games); the engine asks it once per game."""
         self.sim = sim
         self.base_seed = base_seed
+        self._responder_of = responders
         self._responders: dict[str, SimResponder] = {}
         # Faults come from the engine's own stream, apart from the answers', so a retried call can succeed and the
         # answers themselves stay those of a run without faults.
@@ -139,13 +63,7 @@ class SimEngine:
 
     def responder(self, domain: str) -> SimResponder:
         if domain not in self._responders:
-            from uri_core.domain import load_domain
-            from uri_core.llm.sim_combined import WithCombinedRole
-            game = load_domain(domain)
-            responder = game.sim_responder()
-            if responder is None:
-                raise ValueError(f"{domain} has no simulated responder: run it with a real model (--model)")
-            self._responders[domain] = WithCombinedRole(responder, game)
+            self._responders[domain] = self._responder_of(domain)
         return self._responders[domain]
 
     def draw_fault(self) -> str | None:
@@ -195,7 +113,7 @@ class SimEngine:
         next state in another format): a model told so corrects the form and keeps what it meant."""
         count = 0
         for at in range(2, len(messages)):
-            found = _SECTION.search(str(messages[at].get("content", ""))) if messages[at].get("role") == "user" \
+            found = SECTION.search(str(messages[at].get("content", ""))) if messages[at].get("role") == "user" \
                 else None
             if found is None or found["tag"] != "feedback" or FORMAT_ERROR in found["body"] \
                     or messages[at - 1].get("role") != "assistant":

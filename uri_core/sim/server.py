@@ -23,7 +23,8 @@ from collections import Counter
 from collections.abc import Awaitable, Callable
 from typing import Any
 
-from uri_core.llm.sim import SimEngine, count_tokens
+from uri_core.sim.engine import SimEngine
+from uri_core.sim.request import count_tokens
 
 Scope = dict[str, Any]
 Receive = Callable[[], Awaitable[dict[str, Any]]]
