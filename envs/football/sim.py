@@ -55,18 +55,15 @@ from envs.football.state import (
 )
 from uri_core.domain import InvalidState
 from uri_core.settings import SimSettings
-from uri_core.sim import reader
 from uri_core.sim.pseudocode import Interpreter, InterpretError, frozen, functions
 from uri_core.sim.request import SimRequest
-from uri_core.sim.roles import aggregate, extract
+from uri_core.sim.responder import BaseResponder
 from uri_core.sim.rules import (
     Effects,
     agreed,
     all_values,
     bind_composers,
     choose,
-    compose,
-    error_chance,
     expand,
     first_value,
     knowledge_codes,
@@ -509,14 +506,30 @@ def _action(request: SimRequest) -> int:
     return int(found.group())
 
 
-class FootballResponder:
+class FootballResponder(BaseResponder):
+    game = "football"
     grammar = GRAMMAR
+    params = PARAMS
+    random_thought = "Trying an action of my own."
 
-    def respond(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
-        handler = getattr(self, f"_{request.role}", None)
-        if handler is None:
-            raise ValueError(f"the football simulator has no answer for role {request.role!r}")
-        return handler(request, rng, sim)
+    def read_state(self, request: SimRequest) -> dict[str, Any]:
+        return _state(request)
+
+    def legal(self, request: SimRequest, state: dict[str, Any]) -> list[int]:
+        return list(range(N_ACTIONS))  # every action is legal in football
+
+    def illegal_action(self, state: dict[str, Any], rng: random.Random) -> int:
+        return rng.choice([N_ACTIONS, -1])
+
+    def knowledge_move(self, codes: list[str], state: dict[str, Any], legal: list[int],
+                       rng: random.Random) -> tuple[int, str]:
+        return policy_action(codes, state, rng)
+
+    def situation(self, code: str) -> str:
+        return situation(code)
+
+    def scope_fields(self, code: str, situation: str) -> list[str]:
+        return list(dict.fromkeys(name for key, name in _FIELDS if key in code)) or ["game_mode", "ball_zone"]
 
     @staticmethod
     def slip_state(state: dict[str, Any], rng: random.Random) -> dict[str, Any]:
@@ -532,63 +545,14 @@ class FootballResponder:
             return {**state, "ball_zone": text}
         return {**state, where: {**state[where], "zone": text}}
 
-    # ------------------------------------------------------------------ understanding
-    def _extract(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
-        return extract(request.sections, GRAMMAR, PARAMS)
-
-    def _aggregate(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
-        return aggregate(request.sections.get("knowledge_type", "").strip() or "policy", request.json("pieces", []))
-
-    def _scope(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
-        scopes = []
-        for pos, piece in enumerate(request.json("pieces", [])):
-            code = str(piece.get("code", ""))
-            said = situation(code) or f"where '{piece.get('title', 'this piece')}' applies"
-            fields = list(dict.fromkeys(name for key, name in _FIELDS if key in code)) or ["game_mode", "ball_zone"]
-            scopes.append({"index": int(piece.get("index", pos)), "description": said, "fields": fields})
-        return {"scopes": scopes}
-
     # ------------------------------------------------------------------ rehearsing
-    def _instantiate(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
-        kind = request.sections.get("knowledge_type", "policy").strip() or "policy"
-        codes = knowledge_codes(request.sections.get("knowledge", "[]"))
-        note = "" if codes else "no tutorial knowledge was retrieved"
-        code = compose(kind, codes, note, params=PARAMS.get(kind, ("obs",)))
-        return {"thought": f"The {len(codes)} retrieved piece(s) in their order, ranked where they say so.",
-                "code": code}
-
-    def _policy(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
-        state = _state(request)
-        if request.attempt == 0 and rng.random() < sim.illegal_action_rate:
-            return {"thought": "A slip.", "action": rng.choice([N_ACTIONS, -1]), "sim_fault": "action"}
-        if rng.random() < sim.policy_random_rate:
-            return {"thought": "Trying an action of my own.", "action": rng.randrange(N_ACTIONS), "sim_fault": "action"}
-        action, why = policy_action(knowledge_codes(request.sections.get("knowledge", "")), state, rng)
-        return {"thought": why, "action": action}
-
-    def _agent(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
-        """LLM-as-agent: what its prompt holds, and no book; LLM-RAG: the passages retrieved for the state,
-        read at decision time."""
-        state = _state(request)
-        if request.attempt == 0 and rng.random() < sim.illegal_action_rate:
-            return {"thought": "This looks right.", "action": rng.choice([N_ACTIONS, -1])}
-        codes: list[str] = []
-        for item in request.json("knowledge", None) or []:
-            if isinstance(item, dict) and "text" in item:
-                codes += [code for _, code in reader.pieces(reader.read(str(item["text"]), GRAMMAR), "policy",
-                                                            params="obs")]
-            elif isinstance(item, dict):
-                codes.append(str(item.get("code", "")))
-        action, why = policy_action(codes, state, rng)
-        return {"thought": why, "action": action}
-
     def _dynamics(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         state, action = _state(request), _action(request)
         know = Imagination(knowledge_codes(request.sections.get("knowledge", "")), state, action, rng)
         full, story = imagine_with(know, state, action)
         nxt = key_fields(full, state["active_player"])  # the game completes the rest (post_process)
         fault = ""
-        if rng.random() < error_chance(sim.dynamics_error_rate, not know.guessed, sim):
+        if self.state_error(sim, not know.guessed, rng):
             bad, kind = _corrupt(nxt, rng)
             if bad != nxt:
                 nxt, fault = bad, "state"
@@ -616,13 +580,7 @@ class FootballResponder:
         covered = agreed(given)
         why = "the reward knowledge gives" if covered else "no reward rule applies, so"
         value = 0.0 if value is None else float(min(max(value, -2), 2))
-        if rng.random() < error_chance(sim.reward_error_rate, covered, sim):
+        if self.reward_error(sim, covered, rng):
             value = float(rng.choice([v for v in (-2, -1, 0, 1, 2) if v != value]))
             return {"thought": f"I misjudge the step: {value:g}.", "reward": value, "sim_fault": "reward"}
         return {"thought": f"{why} {value:g}.", "reward": value}
-
-    def _book(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
-        body = request.sections.get("trajectories", "")
-        chunks = [c.strip() for c in re.split(r"\n\s*\n", body) if c.strip()]
-        return {"paragraphs": [f"In this passage of play: {c[:400]}" for c in chunks] or
-                ["No trajectory was given."]}

@@ -19,11 +19,9 @@ from envs.tictactoe import primitives as P
 from envs.tictactoe.observation import state_from_text
 from envs.tictactoe.reading import TicTacToeGrammar
 from uri_core.settings import SimSettings
-from uri_core.sim import reader
-from uri_core.sim.describe import describe
 from uri_core.sim.pseudocode import Interpreter
 from uri_core.sim.request import SimRequest
-from uri_core.sim.roles import aggregate, extract
+from uri_core.sim.responder import BaseResponder
 from uri_core.sim.rules import (
     Effects,
     agreed,
@@ -31,8 +29,6 @@ from uri_core.sim.rules import (
     bind_composers,
     choose,
     choose_open,
-    compose,
-    error_chance,
     expand,
     first_value,
     knowledge_codes,
@@ -141,14 +137,29 @@ def policy_move(codes: list[str], board: list[int], turn: int, legal: list[int],
     return rng.choice(free), f"No rule of the knowledge proposes a move here; any legal cell{said}."
 
 
-class TicTacToeResponder:
+class TicTacToeResponder(BaseResponder):
+    game = "tictactoe"
     grammar = GRAMMAR
+    glossary = GLOSSARY
+    illegal_thought = "Playing the cell I like best."
+    correction = " Correcting the rejected move."
+    agent_illegal_thought = "This cell looks strong."
 
-    def respond(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
-        handler = getattr(self, f"_{request.role}", None)
-        if handler is None:
-            raise ValueError(f"the tictactoe simulator has no answer for role {request.role!r}")
-        return handler(request, rng, sim)
+    def read_state(self, request: SimRequest) -> tuple[list[int], int]:
+        return _state(request)
+
+    def default_legal(self, state: tuple[list[int], int]) -> list[int]:
+        return P.empty_cells(state[0])
+
+    def illegal_action(self, state: tuple[list[int], int], rng: random.Random) -> int:
+        return _illegal(state[0], rng)
+
+    def knowledge_move(self, codes: list[str], state: tuple[list[int], int], legal: list[int],
+                       rng: random.Random) -> tuple[int, str]:
+        return policy_move(codes, *state, legal, rng)
+
+    def scope_fields(self, code: str, situation: str) -> list[str]:
+        return ["board: any", "player_turn: 1 (X)" if "X is to move" in situation else "player_turn: 1 or 2"]
 
     @staticmethod
     def slip_state(state: dict[str, Any], rng: random.Random) -> dict[str, Any]:
@@ -163,58 +174,7 @@ class TicTacToeResponder:
         return {**state, "board": [marks.get(c, c) for c in board],
                 "player_turn": marks.get(state.get("player_turn"), state.get("player_turn"))}
 
-    # ------------------------------------------------------------------ understanding
-    def _extract(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
-        return extract(request.sections, GRAMMAR)
-
-    def _aggregate(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
-        return aggregate(request.sections.get("knowledge_type", "").strip() or "policy", request.json("pieces", []))
-
-    def _scope(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
-        scopes = []
-        for pos, piece in enumerate(request.json("pieces", [])):
-            code = str(piece.get("code", ""))
-            said = describe(code, GLOSSARY) or f"where '{piece.get('title', 'this piece')}' applies"
-            fields = ["board: any", "player_turn: 1 (X)" if "X is to move" in said else "player_turn: 1 or 2"]
-            scopes.append({"index": int(piece.get("index", pos)), "description": said, "fields": fields})
-        return {"scopes": scopes}
-
     # ------------------------------------------------------------------ rehearsing
-    def _instantiate(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
-        kind = request.sections.get("knowledge_type", "policy").strip() or "policy"
-        codes = knowledge_codes(request.sections.get("knowledge", "[]"))
-        note = "" if codes else "no tutorial knowledge was retrieved"
-        code = compose(kind, codes, note)
-        return {"thought": f"The {len(codes)} retrieved piece(s) in their order, ranked where they say so.",
-                "code": code}
-
-    def _policy(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
-        board, turn = _state(request)
-        legal = request.json("legal_actions") or P.empty_cells(board)
-        if request.attempt == 0 and rng.random() < sim.illegal_action_rate:
-            return {"thought": "Playing the cell I like best.", "action": _illegal(board, rng), "sim_fault": "action"}
-        if rng.random() < sim.policy_random_rate:
-            return {"thought": "Trying a move of my own.", "action": rng.choice(legal), "sim_fault": "action"}
-        move, why = policy_move(knowledge_codes(request.sections.get("knowledge", "")), board, turn, legal, rng)
-        fix = " Correcting the rejected move." if request.attempt else ""
-        return {"thought": why + fix, "action": move}
-
-    def _agent(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
-        """LLM-as-agent: what its prompt holds, and no book; LLM-RAG: the passages retrieved for the state,
-        read at decision time."""
-        board, turn = _state(request)
-        legal = request.json("legal_actions") or P.empty_cells(board)
-        if request.attempt == 0 and rng.random() < sim.illegal_action_rate:
-            return {"thought": "This cell looks strong.", "action": _illegal(board, rng)}
-        codes: list[str] = []
-        for item in request.json("knowledge", None) or []:
-            if isinstance(item, dict) and "text" in item:
-                codes += [code for _, code in reader.pieces(reader.read(str(item["text"]), GRAMMAR), "policy")]
-            elif isinstance(item, dict):
-                codes.append(str(item.get("code", "")))
-        move, why = policy_move(codes, board, turn, legal, rng)
-        return {"thought": why, "action": move}
-
     def _dynamics(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         board, turn = _state(request)
         action = _action(request)
@@ -247,7 +207,7 @@ class TicTacToeResponder:
             answer = {"thought": f"Mark at {action}; the reply at {reply}, {how}.",
                       "next_state": {"board": final, "player_turn": turn},
                       "terminal": ends is not None or not P.empty_cells(final)}
-        if rng.random() < error_chance(sim.dynamics_error_rate, covered, sim):
+        if self.state_error(sim, covered, rng):
             wrong = _slip(board, action, answer, rng)
             if wrong != answer:
                 return {**wrong, "sim_fault": "state"}
@@ -270,7 +230,7 @@ class TicTacToeResponder:
         covered = agreed(given)
         why = "the reward knowledge gives" if covered else "no reward rule applies, so"
         value = 0 if value is None else value
-        if rng.random() < error_chance(sim.reward_error_rate, covered, sim):
+        if self.reward_error(sim, covered, rng):
             value = rng.choice([v for v in (-2, -1, 0, 1, 2) if v != value])
             return {"thought": f"I misjudge the move: {value}.", "reward": value, "sim_fault": "reward"}
         return {"thought": f"{why} {value}.", "reward": value}

@@ -26,23 +26,18 @@ from uri_blackjack.cards import CARDS, add_card
 from uri_blackjack.reading import BlackjackGrammar
 from uri_blackjack.state import HIT, STICK, make_state, state_from_text
 from uri_core.api import (
+    BaseResponder,
     Effects,
     Interpreter,
     SimRequest,
     SimSettings,
-    aggregate,
     agreed,
     all_values,
     bind_composers,
     choose,
-    compose,
-    describe,
-    error_chance,
     expand,
-    extract,
     first_value,
     knowledge_codes,
-    reader,
     runnable,
 )
 
@@ -121,61 +116,32 @@ def _slip(state: dict[str, Any], answer: dict[str, Any], rng: random.Random) -> 
     return {**answer, "next_state": nxt, "thought": answer["thought"] + " (as I count it)"}
 
 
-class BlackjackResponder:
+class BlackjackResponder(BaseResponder):
+    game = "blackjack"
     grammar = GRAMMAR
+    glossary = GLOSSARY
+    params = PARAMS
+    illegal_thought = "Doubling down."
+    random_thought = "Following a hunch."
+    agent_illegal_thought = None
 
-    def respond(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
-        handler = getattr(self, f"_{request.role}", None)
-        if handler is None:
-            raise ValueError(f"the blackjack simulator has no answer for role {request.role!r}")
-        return handler(request, rng, sim)
+    def read_state(self, request: SimRequest) -> dict[str, Any]:
+        return _state(request)
 
-    # ------------------------------------------------------------------ understanding
-    def _extract(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
-        return extract(request.sections, GRAMMAR, params=PARAMS)
+    def default_legal(self, state: dict[str, Any]) -> list[int]:
+        return [STICK, HIT]
 
-    def _aggregate(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
-        return aggregate(request.sections.get("knowledge_type", "").strip() or "policy", request.json("pieces", []))
+    def illegal_action(self, state: dict[str, Any], rng: random.Random) -> int:
+        return 2
 
-    def _scope(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
-        scopes = []
-        for pos, piece in enumerate(request.json("pieces", [])):
-            said = describe(str(piece.get("code", "")), GLOSSARY) or f"where '{piece.get('title', 'this')}' applies"
-            scopes.append({"index": int(piece.get("index", pos)), "description": said,
-                           "fields": ["player_sum: any", "usable_ace: any", "dealer_card: any"]})
-        return {"scopes": scopes}
+    def knowledge_move(self, codes: list[str], state: dict[str, Any], legal: list[int],
+                       rng: random.Random) -> tuple[int, str]:
+        return policy_move(codes, state, legal, rng)
+
+    def scope_fields(self, code: str, situation: str) -> list[str]:
+        return ["player_sum: any", "usable_ace: any", "dealer_card: any"]
 
     # ------------------------------------------------------------------ rehearsing
-    def _instantiate(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
-        kind = request.sections.get("knowledge_type", "policy").strip() or "policy"
-        codes = knowledge_codes(request.sections.get("knowledge", "[]"))
-        code = compose(kind, codes, "" if codes else "no tutorial knowledge was retrieved", params=PARAMS[kind])
-        return {"thought": f"The {len(codes)} retrieved piece(s) in their order, ranked where they say so.",
-                "code": code}
-
-    def _policy(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
-        state = _state(request)
-        legal = request.json("legal_actions") or [STICK, HIT]
-        if request.attempt == 0 and rng.random() < sim.illegal_action_rate:
-            return {"thought": "Doubling down.", "action": 2, "sim_fault": "action"}
-        if rng.random() < sim.policy_random_rate:
-            return {"thought": "Following a hunch.", "action": rng.choice(legal), "sim_fault": "action"}
-        move, why = policy_move(knowledge_codes(request.sections.get("knowledge", "")), state, legal, rng)
-        return {"thought": why, "action": move}
-
-    def _agent(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
-        """LLM-as-agent: its prompt alone, so either move; LLM-RAG: the passages retrieved for the hand, read
-        at decision time."""
-        state = _state(request)
-        legal = request.json("legal_actions") or [STICK, HIT]
-        codes: list[str] = []
-        for item in request.json("knowledge", None) or []:
-            if isinstance(item, dict) and "text" in item:
-                reading = reader.read(str(item["text"]), GRAMMAR)
-                codes += [code for _, code in reader.pieces(reading, "policy", params="state")]
-        move, why = policy_move(codes, state, legal, rng)
-        return {"thought": why, "action": move}
-
     def _dynamics(self, request: SimRequest, rng: random.Random, sim: SimSettings) -> dict[str, Any]:
         state = _state(request)
         action = _action(request)
@@ -204,7 +170,7 @@ class BlackjackResponder:
             answer = {"thought": f"You stand; the dealer plays: {how}, ending on {final}.",
                       "next_state": {**state, "dealer_total": final, "done": True}, "terminal": True}
             covered = rule is not None
-        if rng.random() < error_chance(sim.dynamics_error_rate, covered, sim):
+        if self.state_error(sim, covered, rng):
             return {**_slip(state, answer, rng), "sim_fault": "state"}
         return answer
 
@@ -222,7 +188,7 @@ class BlackjackResponder:
                            accept=lambda v: isinstance(v, int | float) and not isinstance(v, bool))
         covered = agreed(given)
         value = given[0][1] if given else 0
-        if rng.random() < error_chance(sim.reward_error_rate, covered, sim):
+        if self.reward_error(sim, covered, rng):
             wrong = rng.choice([v for v in (-1, 0, 1) if v != value])
             return {"thought": f"I misjudge the hand: {wrong}.", "reward": wrong, "sim_fault": "reward"}
         why = "the reward knowledge gives" if covered else "no reward rule applies, so"
