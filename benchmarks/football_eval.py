@@ -63,13 +63,14 @@ def _deps(spec: str, workspace: str) -> dict[str, Any]:
 def reading() -> None:
     """Sentences read and not read, and pieces per kind, for the shipped book and the paraphrase."""
     from envs.football.sim import GRAMMAR, PARAMS
+    from uri_core.paragraphs import split_paragraphs
     from uri_core.sim import reader
     from uri_core.sim.report import reading_report
 
     for name, path in (("shipped book", ROOT / "envs/football/book/football.md"),
                        ("paraphrase", ROOT / "envs/football/ablation/paraphrase.md"),
                        ("contrarian", ROOT / "envs/football/ablation/contrarian.md")):
-        paragraphs = [p for p in re.split(r"\n\s*\n", path.read_text()) if p.strip()]
+        paragraphs = split_paragraphs(path.read_text())
         report = reading_report(GRAMMAR, paragraphs, examples=200)
         pieces = {kind: sum(len(reader.pieces(reader.read(p, GRAMMAR), kind, params=", ".join(PARAMS[kind])))
                             for p in paragraphs) for kind in PARAMS}

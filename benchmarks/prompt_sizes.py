@@ -23,7 +23,7 @@ from uri_core.domain import Domain, load_domain
 from uri_core.llm.gateway import Answer, parse_answer
 from uri_core.llm.pricing import count_prompt_tokens
 from uri_core.schemas import KINDS, InstantiateAnswer, PolicyAnswer
-from uri_core.settings import Settings, SimSettings
+from uri_core.settings import SIM_PREFIX, Settings, SimSettings
 from uri_core.sim.combined import game_responder
 from uri_core.sim.engine import SimEngine
 from uri_core.understand.extract import extract_batch
@@ -47,7 +47,7 @@ class RecordingGateway:
     async def acomplete(self, *, stage: str, role: str, messages: list[dict[str, str]], response_model: Any,
                         seed: int | None = 0, **_: Any) -> Answer:
         value = self.ask(role, messages, response_model, seed)
-        return Answer(value=value, valid=True, error=None, attempts=1, model=f"sim/{self.domain.name}")
+        return Answer(value=value, valid=True, error=None, attempts=1, model=f"{SIM_PREFIX}{self.domain.name}")
 
 
 def rendered(domain: Domain, settings: Settings) -> dict[str, list[list[dict[str, str]]]]:
@@ -96,7 +96,7 @@ def sizes(domain: Domain, settings: Settings) -> list[dict[str, Any]]:
     rows = []
     for role, sent in rendered(domain, settings).items():
         real = [count_prompt_tokens(REAL_MODEL, m) for m in sent]
-        sim = [count_prompt_tokens(f"sim/{domain.name}", m) for m in sent]
+        sim = [count_prompt_tokens(f"{SIM_PREFIX}{domain.name}", m) for m in sent]
         rows.append({"game": domain.name, "role": role, "prompts": len(sent),
                      "tokens_mean": round(statistics.mean(real)), "tokens_max": max(real),
                      "sim_tokens_mean": round(statistics.mean(sim))})

@@ -1,5 +1,3 @@
 """Games, each a uri Domain found through the `uri.domains` entry-point group."""
 
-from uri_core.offline import apply_offline_defaults
-
-apply_offline_defaults()
+import uri_core  # noqa: F401  (importing uri_core sets the offline defaults first)

@@ -1,5 +1,3 @@
 """Prefect flows and the `uri` command line; thin wrappers over uri_core stages."""
 
-from uri_core.offline import apply_offline_defaults
-
-apply_offline_defaults()
+import uri_core  # noqa: F401  (importing uri_core sets the offline defaults before prefect loads)

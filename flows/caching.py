@@ -152,7 +152,7 @@ def is_transient(error: BaseException) -> bool:
     """A provider fault that outlasted the call-level retries (a timeout, a rate limit, a 5xx, a dropped
     connection), or an OS-level hiccup. Bad input (a BookError, a DomainError, a ValueError of a
     validation), an answer that never validated, a refused request and refused credentials are not."""
-    from uri_core.llm.errors import ProviderError
+    from uri_core.errors import ProviderError
 
     if isinstance(error, ProviderError):
         from uri_core.llm.gateway import TRANSIENT

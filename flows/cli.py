@@ -236,7 +236,7 @@ def local_server(model: str = typer.Option("local/smollm2", help="local/<alias> 
     http://HOST:PORT/v1."""
     import uvicorn
 
-    from uri_core.llm.errors import ProviderError
+    from uri_core.errors import ProviderError
     from uri_core.llm.local_server import LocalApp
     from uri_core.sim.server import check_loopback
 

@@ -37,7 +37,7 @@ JSON = typer.Option(False, "--json", help="print one JSON object")
 
 def _refused(fn: Callable[..., Any], *args: Any) -> Any:
     """Run a check; bad input becomes a one-line error and exit code 2."""
-    from uri_core.llm.errors import LLMError
+    from uri_core.errors import LLMError
     from uri_core.store import WorkspaceError
 
     try:

@@ -19,7 +19,7 @@ from uri_core.estimate import estimate, side_by_side
 from uri_core.settings import ROLES, Settings
 
 
-def _stage(name: str, rt, fn, *args) -> tuple[Any, dict[str, Any]]:
+def _stage(rt, fn, *args) -> tuple[Any, dict[str, Any]]:
     before, started = usage_rows(rt), time.perf_counter()
     result = fn(*args)
     usage = usage_delta(before, usage_rows(rt))
@@ -37,11 +37,10 @@ def run_pipeline(domain: str, settings: Settings, book: str | None = None) -> di
     rt = runtime(domain, settings)
     rt.gateway.check_credentials(ROLES)
     stages: dict[str, dict[str, Any]] = {}
-    understood, stages["understand"] = _stage("understand", rt, run_understand, domain, settings, book)
-    rehearsed, stages["rehearse"] = _stage("rehearse", rt, run_rehearse, domain, settings)
-    introspected, stages["introspect"] = _stage("introspect", rt, run_introspect, domain, settings)
-    evaluation, stages["evaluate"] = _stage("evaluate", rt, run_evaluate, domain, settings,
-                                            introspected["checkpoints"])
+    understood, stages["understand"] = _stage(rt, run_understand, domain, settings, book)
+    rehearsed, stages["rehearse"] = _stage(rt, run_rehearse, domain, settings)
+    introspected, stages["introspect"] = _stage(rt, run_introspect, domain, settings)
+    evaluation, stages["evaluate"] = _stage(rt, run_evaluate, domain, settings, introspected["checkpoints"])
     stages["understand"].update(segments=understood["segments"], knowledge=understood["final"],
                                 rounds=understood["counts"],
                                 **({"reading": understood["reading"]} if "reading" in understood else {}))

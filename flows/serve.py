@@ -13,12 +13,10 @@ from typing import Any
 import yaml
 from prefect import Flow
 
+from uri_core.errors import DeploymentsError
+
 PREFECT_YAML = Path(__file__).resolve().parent.parent / "deployments" / "prefect.yaml"
 PARAMETERS = ("domain", "preset", "model", "workspace")
-
-
-class DeploymentsError(ValueError):
-    """deployments/prefect.yaml is missing, malformed, or names a flow that does not exist."""
 
 
 def read_deployments(path: Path = PREFECT_YAML) -> list[dict[str, Any]]:

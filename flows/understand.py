@@ -14,7 +14,7 @@ from flows.common import Runtime, markdown_table, runtime, usage_rows
 from flows.preflight import book_path, book_record, settings_for
 from flows.reports import plot_aggregation, usage_delta, write_json
 from uri_core.schemas import KINDS, Knowledge, Segment
-from uri_core.settings import Settings
+from uri_core.settings import SIM_PREFIX, Settings
 from uri_core.understand.aggregate import aggregate_round, piece_text, should_stop
 from uri_core.understand.extract import extract_batch
 from uri_core.understand.ingest import ingest, spread
@@ -112,7 +112,7 @@ def run_understand(domain: str, settings: Settings, book: str | None = None) -> 
     create_markdown_artifact(key="understand-llm-usage", markdown="# LLM usage: understand\n\n" + markdown_table(usage))
     result = {"segments": len(segments), "counts": counts, "final": {k: len(v) for k, v in current.items()},
               "usage": usage, "seconds": round(time.perf_counter() - started, 2)}
-    if settings.role("extract", domain).model.startswith("sim/"):
+    if settings.role("extract", domain).model.startswith(SIM_PREFIX):
         from uri_core.sim.report import reading_report
 
         grammar = getattr(rt.domain.sim_responder(), "grammar", None)

@@ -7,7 +7,6 @@ import logging
 import os
 import random
 import sys
-import types
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -88,15 +87,6 @@ class EchoResponder:
         if "incomplete" in request.sections and request.feedback is None:
             del answer["value"]
         return answer
-
-
-def load_benchmark(name: str) -> types.ModuleType:
-    """A script of benchmarks/ as a module (the folder is not a package)."""
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / f"{name}.py"
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def prompt(role: str = "policy", **sections: str) -> list[dict[str, str]]:

@@ -15,7 +15,7 @@ from typing import Any
 
 import pytest
 from conftest import EchoAnswer, prompt
-from test_ops import BIN, ROOT, child_env, dataset_rows, start, stop
+from helpers import BIN, ROOT, child_env, dataset_rows, start, stop
 
 from uri_core.llm.cache import USAGE_FIELDS, ResponseCache
 from uri_core.settings import Settings

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_ops import child_env
+from helpers import child_env
 
 from flows.preflight import book_record
 from uri_core.schemas import Knowledge, Segment

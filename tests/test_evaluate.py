@@ -8,7 +8,6 @@ import statistics
 
 import numpy as np
 import pytest
-from conftest import load_benchmark
 from typer.testing import CliRunner
 
 from envs.tictactoe import MinimaxPlayer, RandomPlayer
@@ -127,7 +126,7 @@ def test_cli_book_writes_a_tutorial(tmp_path, monkeypatch):
 
 
 def test_pooling_seeds_gives_the_interval_of_all_their_matches_together():
-    fe = load_benchmark("football_eval")
+    from benchmarks import football_eval as fe
 
     one, two = [1, 0, -2, 3, 0, 1], [-1, -1, 0, -3, 2]
     got, want = fe.pooled([_row("uri", one), _row("uri-s1", two)]), _row("uri", one + two)
@@ -147,7 +146,7 @@ def _row(player, diffs):
 
 
 def test_the_interval_over_training_runs_treats_each_run_as_one_sample():
-    fe = load_benchmark("football_eval")
+    from benchmarks import football_eval as fe
     # seed 0 on two match sets (labelled with and without -s0), seeds 1 and 2 on one each
     rows = [_row("uri+override", [0, 0, -2, 0]), _row("uri-s0+override", [-1, -1, 0, 0]),
             _row("uri-s1+override", [1, 0, 1, 0]), _row("uri-s2+override", [-2, -1, -1, -2])]
@@ -162,7 +161,7 @@ def test_the_interval_over_training_runs_treats_each_run_as_one_sample():
 
 
 def test_the_pooled_table_reads_every_file_it_is_given(tmp_path):
-    fe = load_benchmark("football_eval")
+    from benchmarks import football_eval as fe
     row = {"level": "paper-easy", "games": 2, "goal_diff": -0.5, "goal_diff_ci": [-1.5, 0.5], "wins": 0,
            "draws": 1, "losses": 1}
     (tmp_path / "a.jsonl").write_text(json.dumps(row | {"player": "uri+override"}) + "\n")
@@ -176,9 +175,8 @@ def test_the_pooled_table_reads_every_file_it_is_given(tmp_path):
 
 
 def test_the_kickoff_table_splits_kept_matches_by_who_kicked_off(tmp_path):
+    from benchmarks import football_eval as fe
     from envs.football.env import we_kick_off
-
-    fe = load_benchmark("football_eval")
     ours = [s for s in range(70049, 70069) if we_kick_off(s)][:2]
     theirs = [s for s in range(70049, 70069) if not we_kick_off(s)][:2]
     matches = [[ours[0], 2, 0], [ours[1], 1, 0], [theirs[0], 0, 1], [theirs[1], 0, 3]]
@@ -192,7 +190,7 @@ def test_the_kickoff_table_splits_kept_matches_by_who_kicked_off(tmp_path):
 
 
 def test_the_goals_table_splits_the_goal_difference_into_goals_for_and_against(tmp_path):
-    fe = load_benchmark("football_eval")
+    from benchmarks import football_eval as fe
     rows = [{"player": "uri-s1+override", "level": "paper-hard", "matches": [[1, 2, 0], [2, 0, 1]]},
             {"player": "uri-s2+override", "level": "paper-hard", "matches": [[3, 1, 3], [4, 1, 0]]},
             {"player": "random", "level": "paper-hard", "games": 20}]  # kept no matches: not in the table
@@ -206,7 +204,7 @@ def test_the_goals_table_splits_the_goal_difference_into_goals_for_and_against(t
 
 
 def test_the_gap_is_the_difference_of_pooled_means_with_both_errors(tmp_path):
-    fe = load_benchmark("football_eval")
+    from benchmarks import football_eval as fe
     matches_a, matches_b = [0, 1, -1, 2, 1, 1, 0, 2], [-1, -2, 0, -1, -2, 0]
     book = [_row("uri+override", matches_a[:4]) | {"level": "paper-hard"},
             _row("uri-s1+override", matches_a[4:]) | {"level": "paper-hard"}]

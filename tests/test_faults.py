@@ -6,7 +6,7 @@ import re
 from pathlib import Path
 
 import pytest
-from test_ops import client_env, dataset_rows, fault_env, lance_tables, ledger, sim_server, uri
+from helpers import client_env, dataset_rows, fault_env, lance_tables, ledger, sim_server, uri
 
 pytestmark = pytest.mark.slow
 

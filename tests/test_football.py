@@ -9,7 +9,6 @@ import re
 
 import numpy as np
 import pytest
-from conftest import load_benchmark
 
 from envs.football import FootballDomain
 from envs.football import state as S
@@ -243,7 +242,9 @@ def test_the_side_that_had_the_ball_last_survives_a_loose_ball():
 
 
 def test_override_split_credits_each_spell_of_possession_to_who_won_the_ball():
-    variant, last = load_benchmark("override_split").Variant("b3"), 0
+    from benchmarks.override_split import Variant
+
+    variant, last = Variant("b3"), 0
     # theirs in his zone (the rule-based AI duels), ours for three steps with a loose touch between, theirs
     # far away (the policy acts), ours again with a goal scored, theirs again
     for own, ball, goals in [(2, (10, 6), 0), (1, (10, 6), 0), (0, (11, 6), 0), (1, (12, 6), 0),
@@ -354,7 +355,7 @@ def test_football_presets_apply_only_to_football():
 
 
 def test_off_ball_counts_only_their_ball_beyond_the_duel_and_names_each_movement_by_the_ball():
-    ob = load_benchmark("off_ball")
+    from benchmarks import off_ball as ob
     far = _zone_state((10, 6), (13, 6), 2)       # their ball three zones east of the active player
     assert ob.off_ball(far)
     assert not ob.off_ball(_zone_state((10, 6), (11, 7), 2))          # within a zone: the override's duel
@@ -368,7 +369,7 @@ def test_off_ball_counts_only_their_ball_beyond_the_duel_and_names_each_movement
 
 
 def test_the_imagined_game_counts_goals_turnovers_and_what_follows_a_lost_ball():
-    ig = load_benchmark("imagined_game")
+    from benchmarks import imagined_game as ig
 
     def st(owner, score=(0, 0), ball=(10, 6), moved=False):
         players = {f"player_{p}": {"zone": [2 + moved, 6] if p == 3 else [5, 5]} for p in range(22)}

@@ -13,8 +13,8 @@ from pathlib import Path
 import pytest
 from conftest import EchoAnswer, prompt
 
+from uri_core.errors import InvalidAnswerError, MissingCredentialsError, ProviderError
 from uri_core.llm.cache import ResponseCache
-from uri_core.llm.errors import InvalidAnswerError, MissingCredentialsError, ProviderError
 from uri_core.llm.gateway import AnswerRejected
 from uri_core.sim.engine import SimEngine
 from uri_core.sim.request import count_tokens

@@ -110,3 +110,12 @@ def test_missing_path_and_empty_folder(tmp_path: Path) -> None:
     (tmp_path / "empty").mkdir()
     with pytest.raises(BookError, match=r"empty: the folder holds no \.txt, \.md, \.jsonl file"):
         ingest(tmp_path / "empty")
+
+
+def test_one_splitter_gives_each_paragraph_as_written_with_its_first_line() -> None:
+    from uri_core.paragraphs import paragraph_spans, split_paragraphs
+
+    text = "# Title\n\nFirst line\n  second line  \n \t \n\n\nLast\r\nparagraph\r\n"
+    assert paragraph_spans(text) == [(1, "# Title"), (3, "First line\n  second line  "), (8, "Last\r\nparagraph")]
+    assert split_paragraphs(text) == ["# Title", "First line\n  second line  ", "Last\r\nparagraph"]
+    assert split_paragraphs(" \n\t\n") == [] and split_paragraphs("one") == ["one"]

@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 
 import pytest
-from test_ops import child_env, lance_tables, same_tables, uri
+from helpers import child_env, lance_tables, same_tables, uri
 
 pytestmark = pytest.mark.slow
 

@@ -14,7 +14,7 @@ from pathlib import Path
 from uuid import UUID
 
 import pytest
-from test_ops import BIN, ROOT, prefect_server, start, stop
+from helpers import BIN, ROOT, prefect_server, start, stop
 
 pytestmark = pytest.mark.slow
 
@@ -191,7 +191,7 @@ def test_gateway_takes_the_prefect_global_concurrency_limit(server, make_gateway
     from prefect import get_client
     from prefect.client.schemas.actions import GlobalConcurrencyLimitCreate
 
-    from uri_core.llm.errors import ProviderError
+    from uri_core.errors import ProviderError
 
     url, _ = server
     with _client_settings(url):

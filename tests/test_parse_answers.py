@@ -15,7 +15,7 @@ from conftest import prompt
 from litellm.llms.custom_llm import CustomLLM, CustomLLMError
 from pydantic import ValidationError
 
-from uri_core.llm.errors import AnswerCutError, InvalidAnswerError
+from uri_core.errors import AnswerCutError, InvalidAnswerError
 from uri_core.llm.gateway import (
     ROOM_AFTER_CUT,
     AnswerRejected,

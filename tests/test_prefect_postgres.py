@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from test_ops import ROOT, prefect_server
+from helpers import ROOT, prefect_server
 
 pytestmark = pytest.mark.slow
 

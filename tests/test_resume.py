@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from test_ops import resume_scenario
+from helpers import resume_scenario
 
 pytestmark = pytest.mark.slow
 

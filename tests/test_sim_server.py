@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from conftest import EchoAnswer, prompt
 
-from uri_core.llm.errors import ProviderError
+from uri_core.errors import ProviderError
 from uri_core.settings import SimSettings
 from uri_core.sim.combined import game_responder
 from uri_core.sim.engine import SimEngine

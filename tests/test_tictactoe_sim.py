@@ -85,8 +85,9 @@ SIM_MODULES = ["envs/tictactoe/sim.py", "envs/tictactoe/reading.py", "envs/ticta
                *sorted(str(p.relative_to(ROOT)) for p in (ROOT / "uri_core" / "sim").glob("*.py")
                        if p.name not in FRAME)]
 # the observation module reads the prompt's state text back, no more
+# besides, the errors (uri_core.errors) and the paragraph splitter (uri_core.paragraphs), which know no game
 ALLOWED = {"envs.tictactoe.primitives", "envs.tictactoe.reading", "envs.tictactoe.observation", "uri_core.sim",
-           "uri_core.settings"}
+           "uri_core.settings", "uri_core.errors", "uri_core.paragraphs"}
 
 
 @pytest.mark.parametrize("path", SIM_MODULES)

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from test_ops import ledger
+from helpers import ledger
 
 from flows import caching
 from flows.preflight import settings_for

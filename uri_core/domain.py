@@ -37,22 +37,13 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+# the game's errors, defined in uri_core.errors and imported from here by the games
+from uri_core.errors import DomainError, IllegalAction, InvalidState  # noqa: F401
+
 if TYPE_CHECKING:
     import gymnasium
 
     from uri_core.sim.request import SimResponder
-
-
-class DomainError(ValueError):
-    """An LLM's proposal is wrong for the game; the message says what is wrong."""
-
-
-class IllegalAction(DomainError):
-    pass
-
-
-class InvalidState(DomainError):
-    pass
 
 
 class SimInfo(BaseModel):

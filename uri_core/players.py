@@ -15,7 +15,7 @@ import numpy as np
 
 from uri_core import prompts
 from uri_core.domain import Domain, Opponent
-from uri_core.llm.errors import InvalidAnswerError
+from uri_core.errors import InvalidAnswerError
 from uri_core.schemas import AgentAnswer
 
 if TYPE_CHECKING:

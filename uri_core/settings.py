@@ -23,6 +23,7 @@ from uri_core.llm.roles import ROLE_DEFAULTS
 from uri_core.sim.settings import SimSettings
 
 LOCAL_PREFIX = "local/"
+SIM_PREFIX = "sim/"  # the offline simulated provider: sim/<game>
 ROLES = tuple(ROLE_DEFAULTS)
 
 
@@ -182,7 +183,7 @@ class Settings(BaseSettings):
     home: Path | None = Field(default=None, description="workspace folder; default ./runs/<name>")
     llm_cache: str | None = Field(default=None, description="the LLM response cache: an SQLite file's path, or a "
                                   "postgresql:// URL shared by many machines; default <workspace>/llm_cache.sqlite")
-    model: str = Field(default="sim/{domain}", description="litellm model string for every role not overridden")
+    model: str = Field(default=f"{SIM_PREFIX}{{domain}}", description="litellm model string for every role not overridden")
     models: dict[str, RoleModel] = Field(default_factory=dict, description="per-role overrides, keys in ROLES")
     embedding_model: str = "local/all-minilm-l6-v2"
     api_base: str | None = None

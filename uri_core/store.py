@@ -22,13 +22,10 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 
+from uri_core.errors import WorkspaceError
 from uri_core.schemas import Knowledge, Scope, Segment
 
 SCHEMA_VERSION = 1
-
-
-class WorkspaceError(RuntimeError):
-    """The workspace cannot be used as it is (not writable, another schema version...)."""
 
 
 def _segments_schema() -> pa.Schema:

@@ -15,17 +15,15 @@ from typing import Any
 
 import litellm
 
-from uri_core.llm.errors import ProviderError
+from uri_core.errors import ContextLengthError
+from uri_core.paragraphs import split_paragraphs
+from uri_core.settings import SIM_PREFIX
 
 Messages = list[dict[str, Any]]
 
 OLLAMA_PREFIXES = ("ollama/", "ollama_chat/")
 # Ollama's num_ctx where neither the request nor the server sets one (its default below 24 GiB of VRAM)
 OLLAMA_DEFAULT_NUM_CTX = 4096
-
-
-class ContextLengthError(ProviderError):
-    """The prompt does not fit the model's context window."""
 
 
 def _is_local(model: str) -> bool:
@@ -53,14 +51,14 @@ def context_window(model: str, extra: dict[str, Any] | None = None) -> int | Non
     if _is_local(model):
         from uri_core.llm import local
         return local.context_window(model, extra.get("n_ctx"))
-    if model.startswith("sim/"):
+    if model.startswith(SIM_PREFIX):
         return None
     return _model_info(model, "max_input_tokens")
 
 
 def output_limit(model: str) -> int | None:
     """The most answer tokens `model` gives, where litellm knows it (its max_output_tokens)."""
-    if _is_local(model) or model.startswith("sim/"):
+    if _is_local(model) or model.startswith(SIM_PREFIX):
         return None
     return _model_info(model, "max_output_tokens")
 
@@ -95,7 +93,7 @@ def _cut(messages: Messages, tag: str, keep: int) -> Messages | None:
         found = re.search(rf"<{tag}>\n?(.*?)\n?</{tag}>", content, re.DOTALL)
         if found is None:
             return None
-        paragraphs = [p for p in re.split(r"\n\s*\n", found.group(1)) if p.strip()]
+        paragraphs = split_paragraphs(found.group(1))
         if keep >= len(paragraphs) or keep < 1:
             return None
         body = "\n\n".join(paragraphs[-keep:])
@@ -154,7 +152,7 @@ def _paragraph_count(messages: Messages, tag: str) -> int:
     for message in messages:
         if message.get("role") == "user":
             found = re.search(rf"<{tag}>\n?(.*?)\n?</{tag}>", str(message.get("content", "")), re.DOTALL)
-            return len([p for p in re.split(r"\n\s*\n", found.group(1)) if p.strip()]) if found else 0
+            return len(split_paragraphs(found.group(1))) if found else 0
     return 0
 
 

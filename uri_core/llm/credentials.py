@@ -10,10 +10,10 @@ from __future__ import annotations
 import os
 from collections.abc import Iterable
 
-from uri_core.llm.errors import MissingCredentialsError, ProviderError
-from uri_core.settings import Settings
+from uri_core.errors import MissingCredentialsError, ProviderError
+from uri_core.settings import LOCAL_PREFIX, SIM_PREFIX, Settings
 
-IN_PROCESS_PREFIXES = ("sim/", "local/")
+IN_PROCESS_PREFIXES = (SIM_PREFIX, LOCAL_PREFIX)
 # the keys litellm's validate_environment accepts for these providers' models (any one of a provider's)
 PROVIDER_KEYS = {"openai": ("OPENAI_API_KEY",), "anthropic": ("ANTHROPIC_API_KEY", "ANTHROPIC_AUTH_TOKEN"),
                  "gemini": ("GEMINI_API_KEY", "GOOGLE_API_KEY"), "mistral": ("MISTRAL_API_KEY",),

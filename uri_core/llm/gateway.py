@@ -26,18 +26,21 @@ from typing import Any, Generic, Literal, TypeVar, Union, get_args, get_origin
 import litellm
 from pydantic import BaseModel, ValidationError
 
-from uri_core.llm.cache import ResponseCache, request_key
-from uri_core.llm.context import ContextLengthError, answer_reserve, fit, is_context_error, output_limit
-from uri_core.llm.credentials import check_credentials
-from uri_core.llm.errors import (
+from uri_core.errors import (
     FORMAT_ERROR,
     AnswerCutError,
+    AnswerRejected,
+    AuthenticationFailed,
+    ContentFilterError,
     InvalidAnswerError,
     LLMError,
     ProviderError,
 )
-from uri_core.llm.providers import SIM_PREFIX, litellm_reply, register_local_provider, sim_client
-from uri_core.settings import RoleModel, Settings
+from uri_core.llm.cache import ResponseCache, request_key
+from uri_core.llm.context import ContextLengthError, answer_reserve, fit, is_context_error, output_limit
+from uri_core.llm.credentials import check_credentials
+from uri_core.llm.providers import litellm_reply, register_local_provider, sim_client
+from uri_core.settings import SIM_PREFIX, RoleModel, Settings
 from uri_core.sim.request import PingAnswer, ping_messages
 
 log = logging.getLogger("uri.llm")
@@ -54,18 +57,6 @@ CLAIM_POLL_S = 0.05  # how often a request another process is sending looks for 
 
 TRANSIENT = (litellm.Timeout, litellm.RateLimitError, litellm.InternalServerError, litellm.ServiceUnavailableError,
              litellm.APIConnectionError, litellm.BadGatewayError)
-
-
-class AnswerRejected(ValueError):
-    """Raised by a caller's check when a well-formed answer is wrong for the game (an illegal move...)."""
-
-
-class ContentFilterError(ProviderError):
-    """The provider's content filter refused the prompt or cut the answer."""
-
-
-class AuthenticationFailed(ProviderError):
-    """The provider rejected the credentials (401/403): retrying cannot help."""
 
 
 @dataclass

@@ -21,16 +21,12 @@ from typing import Any
 import litellm
 from litellm.llms.custom_llm import CustomLLM, CustomLLMError
 
-from uri_core.llm.errors import ProviderError
+from uri_core.errors import LocalModelError
 
 PREFIX = "local/"
 DEFAULT_N_CTX = 8192
 DEFAULT_MAX_TOKENS = 512
 SETUP_HINT = "run `make setup-local`"
-
-
-class LocalModelError(ProviderError):
-    """The local model cannot be found or loaded."""
 
 
 def _smollm2() -> Path:

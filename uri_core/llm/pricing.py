@@ -7,13 +7,15 @@ from __future__ import annotations
 
 from pydantic import BaseModel
 
+from uri_core.settings import LOCAL_PREFIX, SIM_PREFIX
+
 
 class Price(BaseModel):
     input_per_token: float
     output_per_token: float
 
 
-FREE_PREFIXES = ("sim/", "local/")
+FREE_PREFIXES = (SIM_PREFIX, LOCAL_PREFIX)
 
 
 def price(model: str) -> Price | None:
@@ -35,7 +37,7 @@ def price(model: str) -> Price | None:
 def count_prompt_tokens(model: str, messages: list[dict[str, str]]) -> int:
     """Prompt tokens as the run will count them: the simulator's 4 characters a token, litellm's tokenizer
     for the rest (the model's own where litellm has it, cl100k otherwise)."""
-    if model.startswith("sim/"):
+    if model.startswith(SIM_PREFIX):
         from uri_core.sim.request import count_tokens
         return sum(count_tokens(str(m.get("content", ""))) for m in messages)
     import litellm

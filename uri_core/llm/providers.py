@@ -19,12 +19,10 @@ import httpx
 import litellm
 from litellm.llms.custom_llm import CustomLLM
 
-from uri_core.settings import Settings
+from uri_core.settings import SIM_PREFIX, Settings
 from uri_core.sim.combined import game_responder
 from uri_core.sim.engine import SimEngine, SimFault
 from uri_core.sim.request import count_tokens
-
-SIM_PREFIX = "sim/"
 
 
 @dataclass

@@ -10,7 +10,7 @@ import numpy as np
 
 from uri_core import prompts
 from uri_core.domain import Opponent
-from uri_core.llm.errors import InvalidAnswerError
+from uri_core.errors import InvalidAnswerError
 from uri_core.rehearse.rollout import Rehearsal, instantiate, rejecting
 from uri_core.schemas import PolicyAnswer
 

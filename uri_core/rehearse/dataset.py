@@ -17,6 +17,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from uri_core.errors import DatasetError
 from uri_core.schemas import Transition
 
 BASE_SCHEMA = pa.schema([
@@ -29,10 +30,6 @@ BASE_SCHEMA = pa.schema([
     ("action_valid", pa.bool_()), ("state_valid", pa.bool_()), ("reward_valid", pa.bool_()),
     ("sim_fault", pa.string()),
 ])
-
-
-class DatasetError(RuntimeError):
-    pass
 
 
 def to_row(t: Transition) -> dict[str, Any]:

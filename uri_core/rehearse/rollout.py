@@ -31,9 +31,8 @@ import numpy as np
 
 from uri_core import prompts
 from uri_core.domain import Domain, DomainError
-from uri_core.llm.errors import InvalidAnswerError
+from uri_core.errors import InvalidAnswerError
 from uri_core.llm.gateway import Answer, AnswerRejected, Gateway
-from uri_core.llm.providers import SIM_PREFIX
 from uri_core.rehearse.retrieve import Retriever
 from uri_core.schemas import (
     KINDS,
@@ -45,7 +44,7 @@ from uri_core.schemas import (
     Transition,
     stable_id,
 )
-from uri_core.settings import Settings
+from uri_core.settings import SIM_PREFIX, Settings
 
 STAGE = "rehearse"
 

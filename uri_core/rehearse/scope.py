@@ -7,7 +7,7 @@ import random
 
 from uri_core import prompts
 from uri_core.domain import Domain
-from uri_core.llm.errors import InvalidAnswerError
+from uri_core.errors import InvalidAnswerError
 from uri_core.llm.gateway import AnswerRejected, Gateway
 from uri_core.schemas import Knowledge, Scope, ScopeAnswer, stable_id
 from uri_core.settings import Settings

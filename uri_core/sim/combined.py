@@ -18,7 +18,8 @@ import random
 import re
 from typing import TYPE_CHECKING, Any
 
-from uri_core.domain import Domain, DomainError, load_domain
+from uri_core.domain import Domain, load_domain
+from uri_core.errors import DomainError
 
 if TYPE_CHECKING:
     from uri_core.sim.request import SimRequest, SimResponder

@@ -19,21 +19,12 @@ from collections import Counter
 from collections.abc import Callable
 from typing import Any
 
-from uri_core.llm.errors import FORMAT_ERROR
+from uri_core.errors import FORMAT_ERROR, SimFault
 from uri_core.sim.realistic import Written, deviation_rng, draw, write
 from uri_core.sim.request import PING_ROLE, SECTION, SimRequest, SimResponder, parse_request
 from uri_core.sim.settings import SimSettings
 
 FAULTS = ("malformed", "error", "rate_limit", "stall", "drop")
-
-
-class SimFault(Exception):
-    """A fault the simulator was asked to inject; carries an HTTP-like status code."""
-
-    def __init__(self, status_code: int, message: str, retry_after: float | None = None) -> None:
-        super().__init__(message)
-        self.status_code = status_code
-        self.retry_after = retry_after
 
 
 def request_rng(base_seed: int, domain: str, request: SimRequest) -> random.Random:

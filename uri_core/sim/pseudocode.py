@@ -27,10 +27,7 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
-
-class InterpretError(Exception):
-    """The pseudocode cannot be parsed or run; the message says where and why."""
-
+from uri_core.errors import InterpretError
 
 SAFE_BUILTINS: dict[str, Any] = {
     "len": len, "any": any, "all": all, "min": min, "max": max, "sum": sum, "abs": abs, "range": range,

@@ -24,6 +24,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
+from uri_core.paragraphs import split_paragraphs
 from uri_core.sim.rules import LAST
 from uri_core.sim.wordnet import Concepts
 
@@ -181,7 +182,7 @@ def normalise(text: str) -> str:
 def paragraphs(text: str) -> list[list[str]]:
     """The sentences of each paragraph: headings, list markers and parentheses dropped."""
     out: list[list[str]] = []
-    for paragraph in re.split(r"\n\s*\n", text):
+    for paragraph in split_paragraphs(text):
         lines = [ln.strip() for ln in paragraph.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
         body = " ".join(re.sub(r"^(?:[-*]|\d+[.)])\s+", "", ln) for ln in lines)
         body = re.sub(r"\([^()]*\)", " ", body)

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 from pydantic import BaseModel
 
-from uri_core.llm.errors import FORMAT_ERROR
+from uri_core.errors import FORMAT_ERROR
 
 if TYPE_CHECKING:
     from uri_core.sim.settings import SimSettings

@@ -8,6 +8,7 @@ import re
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from uri_core.paragraphs import split_paragraphs
 from uri_core.sim import reader
 from uri_core.sim.rules import merge
 
@@ -23,7 +24,7 @@ def extract(sections: Mapping[str, str], grammar: reader.Grammar,
     if kind not in KINDS:
         raise ValueError(f"extract needs <knowledge_type> policy, dynamics or reward, got {kind!r}")
     text, context = sections.get("text", ""), sections.get("context", "")
-    last = [p for p in re.split(r"\n\s*\n", text.strip()) if p.strip()]
+    last = split_paragraphs(text.strip())
     if last and _CONTINUES.search(last[-1].strip()):
         return {"status": "more", "thought": "The text announces an explanation it does not yet give.",
                 "snippets": []}

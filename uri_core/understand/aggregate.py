@@ -14,7 +14,7 @@ import numpy as np
 
 from uri_core import prompts
 from uri_core.domain import Domain
-from uri_core.llm.errors import InvalidAnswerError
+from uri_core.errors import InvalidAnswerError
 from uri_core.llm.gateway import Gateway
 from uri_core.schemas import AggregateAnswer, Knowledge, Snippet
 from uri_core.settings import Settings, UnderstandSettings

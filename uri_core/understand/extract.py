@@ -11,7 +11,7 @@ again elsewhere in the book is a new piece; merging those is aggregation's job.
 from __future__ import annotations
 
 from uri_core.domain import Domain
-from uri_core.llm.errors import InvalidAnswerError
+from uri_core.errors import InvalidAnswerError
 from uri_core.llm.gateway import Gateway
 from uri_core.prompts import extract_messages
 from uri_core.schemas import ExtractAnswer, Knowledge, Segment, stable_id

@@ -11,14 +11,12 @@ import json
 import re
 from pathlib import Path
 
+from uri_core.errors import BookError
+from uri_core.paragraphs import paragraph_spans
 from uri_core.schemas import Segment, stable_id
 
 SUFFIXES = (".txt", ".md", ".jsonl")
 _SENTENCE_END = re.compile(r"(?<=[.!?])\s+(?=[A-Z0-9\"'(])")
-
-
-class BookError(ValueError):
-    """A book file that cannot be read as paragraphs; the message names the file and line."""
 
 
 def _decode(path: Path) -> str:
@@ -35,20 +33,14 @@ def _decode(path: Path) -> str:
 
 
 def _paragraphs_text(path: Path, text: str) -> list[tuple[int, str]]:
-    """(line number, paragraph) for blank-line separated paragraphs; markdown markers are dropped."""
+    """(line number, paragraph) for blank-line separated paragraphs, each on one line; markdown markers are
+    dropped."""
     out: list[tuple[int, str]] = []
-    start, lines = 0, []
-    for number, line in enumerate(text.splitlines() + [""], start=1):
-        if line.strip():
-            if not lines:
-                start = number
-            lines.append(line.strip())
-        elif lines:
-            paragraph = " ".join(lines)
-            if path.suffix == ".md":
-                paragraph = re.sub(r"^(#+|[-*>]|\d+\.)\s+", "", paragraph)
-            out.append((start, paragraph))
-            lines = []
+    for start, written in paragraph_spans(text):
+        paragraph = " ".join(line.strip() for line in written.splitlines())
+        if path.suffix == ".md":
+            paragraph = re.sub(r"^(#+|[-*>]|\d+\.)\s+", "", paragraph)
+        out.append((start, paragraph))
     return out
 
 
