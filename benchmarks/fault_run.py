@@ -14,7 +14,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
-from test_ops import client_env, dataset_rows, fault_env, ledger, sim_server, uri  # noqa: E402
+from helpers import client_env, dataset_rows, fault_env, ledger, sim_server, uri  # noqa: E402
 
 
 def main() -> None:

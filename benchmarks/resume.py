@@ -13,7 +13,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
-from test_ops import resume_scenario  # noqa: E402
+from helpers import resume_scenario  # noqa: E402
 
 
 def main() -> None:
