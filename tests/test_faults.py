@@ -19,9 +19,13 @@ def test_twenty_percent_faults_give_the_dataset_of_none(tmp_path: Path) -> None:
         uri(["understand", *tiny, "--workspace", str(clean)], env, tmp_path / "clean.log")
         uri(["rehearse", *tiny, "--workspace", str(clean)], env, tmp_path / "clean.log")
     with sim_server(tmp_path, "server-20", **fault_env(0.20)) as api_base:
-        env = client_env(api_base, PREFECT_HOME=str(tmp_path / "ph"))
+        # the whole run under faults, its evaluation cut to two games a match (each LLM move a call, a stall
+        # four seconds): what is compared is the data of understanding and rehearsal
+        env = client_env(api_base, PREFECT_HOME=str(tmp_path / "ph"), URI_EVALUATE__GAMES="2",
+                         URI_EVALUATE__BEHAVIOUR_GAMES="2")
         uri(["run", *tiny, "--workspace", str(faulty)], env, tmp_path / "faulty.log")
     assert (faulty / "reports" / "summary.json").is_file()
+    assert ledger(faulty, "evaluate")["failures"] > 0  # the evaluation's LLM players met faults too
 
     assert dataset_rows(faulty) == dataset_rows(clean)
     assert lance_tables(faulty) == lance_tables(clean)

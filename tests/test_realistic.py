@@ -215,7 +215,8 @@ def test_the_engine_keeps_the_clean_answer_under_every_deviation_of_form() -> No
 @pytest.mark.slow
 def test_tiny_run_with_every_deviation_at_ten_percent(tmp_path) -> None:
     """The whole tiny pipeline with every realistic deviation at 10%: it completes, and what was sent and what
-    it cost is counted (about 3 minutes on two cores)."""
+    it cost is counted. Its evaluation plays four games a match, not ten: the LLM players' calls there are still
+    asked again and cut."""
     import os
     import subprocess
     import sys
@@ -223,7 +224,7 @@ def test_tiny_run_with_every_deviation_at_ten_percent(tmp_path) -> None:
 
     env = {k: v for k, v in os.environ.items() if not k.startswith(("URI_", "PREFECT_"))}
     env |= {"PREFECT_HOME": str(tmp_path / "prefect-home"), "PREFECT_LOCAL_STORAGE_PATH": str(tmp_path / "storage"),
-            "URI_SIM__REALISTIC__RATE": "0.1"}
+            "URI_SIM__REALISTIC__RATE": "0.1", "URI_EVALUATE__GAMES": "4", "URI_EVALUATE__BEHAVIOUR_GAMES": "4"}
     ws = tmp_path / "ws"
     uri = Path(sys.executable).with_name("uri")
     done = subprocess.run([str(uri), "run", "tictactoe", "--preset", "tiny", "--workspace", str(ws), "--json"],
