@@ -7,7 +7,6 @@ import logging
 import os
 import random
 import sys
-import types
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -16,8 +15,9 @@ import pytest
 from pydantic import BaseModel
 
 from uri_core.llm.gateway import Gateway
-from uri_core.llm.sim import SimEngine, SimRequest
 from uri_core.settings import Settings, SimSettings
+from uri_core.sim.engine import SimEngine
+from uri_core.sim.request import SimRequest
 
 
 def _keep_absl_off_pytest_capture() -> None:
@@ -87,15 +87,6 @@ class EchoResponder:
         if "incomplete" in request.sections and request.feedback is None:
             del answer["value"]
         return answer
-
-
-def load_benchmark(name: str) -> types.ModuleType:
-    """A script of benchmarks/ as a module (the folder is not a package)."""
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / f"{name}.py"
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def prompt(role: str = "policy", **sections: str) -> list[dict[str, str]]:
@@ -172,7 +163,7 @@ def postgres() -> Any:
     import tempfile
 
     from uri_core import postgres_server
-    from uri_core.llm.sim_server import free_port
+    from uri_core.sim.server import free_port
 
     try:
         postgres_server.bindir()

@@ -14,10 +14,12 @@ from envs.football.sim import FootballResponder
 from envs.tictactoe.sim import TicTacToeResponder
 from uri_core.domain import InvalidState, load_domain
 from uri_core.llm.gateway import parse_answer_extras
-from uri_core.llm.sim import SimEngine
-from uri_core.llm.sim_realistic import REFUSAL, draw, first_room, write
 from uri_core.schemas import ExtractAnswer, RewardAnswer
-from uri_core.settings import REALISTIC_DEVIATIONS, RealisticSettings, Settings, SimSettings
+from uri_core.settings import Settings, SimSettings
+from uri_core.sim.combined import game_responder
+from uri_core.sim.engine import SimEngine
+from uri_core.sim.realistic import REFUSAL, draw, first_room, write
+from uri_core.sim.settings import REALISTIC_DEVIATIONS, RealisticSettings
 
 TOLERATED = ("think", "prose", "fence", "extra_key", "case")
 EXTRACT = {"status": "knowledge", "thought": "a rule", "snippets": [{"title": "take the centre",
@@ -198,8 +200,9 @@ def test_refusals_and_cut_answers_are_asked_again_and_counted(make_gateway) -> N
 def test_the_engine_keeps_the_clean_answer_under_every_deviation_of_form() -> None:
     from conftest import EchoResponder
 
-    clean, realistic = SimEngine(SimSettings()), SimEngine(SimSettings(realistic={"rate": 1.0, "refusal": 0.0,
-                                                                                  "cut": 0.0}))
+    realistic_settings = SimSettings(realistic={"rate": 1.0, "refusal": 0.0, "cut": 0.0})
+    clean = SimEngine(SimSettings(), responders=game_responder)
+    realistic = SimEngine(realistic_settings, responders=game_responder)
     for e in (clean, realistic):
         e._responders["toy"] = EchoResponder()
     msgs = prompt(echo="e")
@@ -212,7 +215,8 @@ def test_the_engine_keeps_the_clean_answer_under_every_deviation_of_form() -> No
 @pytest.mark.slow
 def test_tiny_run_with_every_deviation_at_ten_percent(tmp_path) -> None:
     """The whole tiny pipeline with every realistic deviation at 10%: it completes, and what was sent and what
-    it cost is counted (about 3 minutes on two cores)."""
+    it cost is counted. Its evaluation plays four games a match, not ten: the LLM players' calls there are still
+    asked again and cut."""
     import os
     import subprocess
     import sys
@@ -220,7 +224,7 @@ def test_tiny_run_with_every_deviation_at_ten_percent(tmp_path) -> None:
 
     env = {k: v for k, v in os.environ.items() if not k.startswith(("URI_", "PREFECT_"))}
     env |= {"PREFECT_HOME": str(tmp_path / "prefect-home"), "PREFECT_LOCAL_STORAGE_PATH": str(tmp_path / "storage"),
-            "URI_SIM__REALISTIC__RATE": "0.1"}
+            "URI_SIM__REALISTIC__RATE": "0.1", "URI_EVALUATE__GAMES": "4", "URI_EVALUATE__BEHAVIOUR_GAMES": "4"}
     ws = tmp_path / "ws"
     uri = Path(sys.executable).with_name("uri")
     done = subprocess.run([str(uri), "run", "tictactoe", "--preset", "tiny", "--workspace", str(ws), "--json"],
