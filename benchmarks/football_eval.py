@@ -18,7 +18,9 @@ with `--pool` it pools the rows of one configuration trained with several seeds,
 several match sets (--seed): the goal difference over all their matches with its 95% interval, each training
 run's mean, and the 95% interval over the runs' means (Student's t), which counts the spread between training
 runs that the interval over matches leaves out; with `--kickoff`, by who kicked off, and with `--goals`, the
-goals scored and conceded per match (both from the rows that kept their matches); with `--gap A B`, A's
+goals scored and conceded per match (both from the rows that kept their matches); with `--headline`, each
+configuration's win rate (Wilson 95% interval) and W-D-L per level and over the levels shown together (one
+training run's rows, or several pooled); with `--gap A B`, A's
 pooled goal difference less B's with its 95% interval, and how far apart A's and B's own intervals are.
 benchmarks/results/ keeps the rows behind the results' tables (docs/gen_results.py renders them).
 `--reading` prints the simulated reader's report on the shipped book and on the paraphrase and contrarian
@@ -198,6 +200,27 @@ def pooled_table(paths: list[Path], levels: list[str] | None = None) -> str:
     return _grid(read_rows(paths, levels), _pooled_cell, runs_column=True)
 
 
+def headline_table(paths: list[Path], levels: list[str] | None = None) -> str:
+    """The headline's table: for each configuration, at each level and over all the levels shown together, the
+    win rate with its Wilson 95% interval, wins-draws-losses and the goal difference per match."""
+    from uri_core.evaluate import wilson
+
+    rows = read_rows(paths, levels)
+    columns = _levels_in(rows)
+
+    def cell(at: list[dict[str, Any]]) -> str:
+        p = pooled(at)
+        low, high = wilson(p["wins"], p["games"])
+        return (f"{p['wins'] / p['games']:.1%} [{low:.1%}, {high:.1%}], W-D-L {p['wins']}-{p['draws']}-"
+                f"{p['losses']}, GD {p['goal_diff']:+.2f}, n={p['games']}")
+
+    out = ["| configuration | " + " | ".join(columns) + " | all shown levels |", "|---|" + "---|" * (len(columns) + 1)]
+    for group, members in _configurations(rows).items():
+        cells = [cell(at) if (at := [r for r in members if r["level"] == level]) else "" for level in columns]
+        out.append(f"| {group} | " + " | ".join([*cells, cell(members)]) + " |")
+    return "\n".join(out)
+
+
 def gap(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
     """Configuration a's pooled goal difference (`pooled`) less b's: the difference with its 95% interval
     (normal, over matches: the two standard errors combined, so the spread between training runs is not in
@@ -308,18 +331,20 @@ def main() -> None:
                       help="with --table: each configuration's goal difference by who kicked off")
     view.add_argument("--goals", action="store_true",
                       help="with --table: each configuration's goals for and against (rows that kept their matches)")
+    view.add_argument("--headline", action="store_true",
+                      help="with --table: win rate and W-D-L per configuration and level, and over the levels")
     view.add_argument("--gap", nargs=2, action="append", metavar=("A", "B"),
                       help="with --table: configuration A's pooled goal difference less B's (repeatable)")
     parser.add_argument("--reading", action="store_true", help="print the reader's report on the book and paraphrase")
     args = parser.parse_args()
-    if not args.table and (args.pool or args.kickoff or args.goals or args.gap):
-        parser.error("--pool, --kickoff, --goals and --gap read kept rows: give them with --table FILE ...")
+    if not args.table and (args.pool or args.kickoff or args.goals or args.gap or args.headline):
+        parser.error("--pool, --kickoff, --goals, --gap and --headline read kept rows: give them with --table FILE ...")
     if args.table:
         if args.gap:
             print(gap_table(args.table, args.gap, args.levels))
             return
         show = (kickoff_table if args.kickoff else goals_table if args.goals else pooled_table if args.pool
-                else table)
+                else headline_table if args.headline else table)
         print(show(args.table, args.levels))
         return
     if args.reading:

@@ -1,7 +1,7 @@
 """How the imagined football game compares with GRF's, step for step (3,000 steps a match in both): over a
 workspace's imagined transitions, and over matches played in GRF, per 3,000 steps the goals each side scores,
 the balls we win and lose, our shots, how often a player's zone changes (per player and step: the
-simulator moves every player with a direction one zone a step) and how often the ball's does; and what
+simulator moves a player with a direction at GRF's pace, sim_info's `pace`) and how often the ball's does; and what
 follows a ball we lose within the rest of its trajectory (a goal against, the ball won back, or the end
 first: an imagined trajectory's horizon, a GRF match's last step).
 

@@ -19,6 +19,7 @@ import pytest
 from envs.football import FootballDomain
 from envs.football import primitives as P
 from envs.football import state as S
+from envs.football.post_process import PACE, key_fields
 from envs.football.sim import GRAMMAR, PARAMS, FootballResponder, imagine, mirror, policy_action
 from uri_core.llm.sim import parse_request
 from uri_core.prompts import build
@@ -287,8 +288,11 @@ def test_the_opponents_go_for_the_ball_and_their_carrier_runs_at_our_goal():
     still = [i for i in range(11, 22) if i != chaser]
     assert all(nxt[f"player_{i}"]["zone"] == loose[f"player_{i}"]["zone"] for i in still)   # they face nowhere
     state = their_carrier([9, 6])
-    nxt, _ = imagine(state, 0, [], random.Random(0))
-    assert nxt["player_20"]["zone"] == [8, 6] and nxt["ball_zone"] == [8, 6] and nxt["ball_ownership_player"] == 20
+    steps = [imagine(state, 0, [], random.Random(s))[0] for s in range(300)]
+    assert all(n["player_20"]["direction"] == "west" and n["ball_ownership_player"] == 20
+               and n["ball_zone"] == n["player_20"]["zone"] for n in steps)
+    moved = [n["player_20"]["zone"] for n in steps if n["player_20"]["zone"] != [9, 6]]
+    assert moved and all(z == [8, 6] for z in moved)     # towards our goal, on the carrier's share of the steps
 
 
 def test_their_shots_are_judged_by_our_shot_knowledge_seen_from_their_end():
@@ -457,3 +461,74 @@ def test_rollouts_without_the_book_retrieve_nothing_and_imagine_other_data(clean
     assert all(t.reward == 0.0 for t in none) and len({t.action for t in none}) > 5
     first = {t.trajectory_id: t.action for t in book if t.step == 0}
     assert first != {t.trajectory_id: t.action for t in none if t.step == 0}
+
+
+# ---------------------------------------------------------------- GRF's pace
+
+def test_sim_info_states_the_pace_the_simulator_moves_at():
+    assert D.sim_info.model_extra["pace"] == PACE
+    for share in PACE.values():
+        assert f"{share:.2f}" in D.sim_info.hints["dynamics"] and f"{share:.2f}" in D.sim_info.observation_space_desc
+
+
+def _paced_rollouts(n_states: int, steps: int) -> Counter:
+    """Imagined steps as rehearsal makes them (the simulator's key fields, completed by the game), from real
+    initial states under uniform actions; zone changes counted per kind of player and for a loose ball."""
+    count: Counter = Counter()
+    for k, state in enumerate(D.initial_states(n_states, seed=5)):
+        rng = random.Random(k)
+        for _ in range(steps):
+            action = rng.randrange(19)
+            full, _ = imagine(state, action, [], rng)
+            nxt = D.complete_next_state(state, action, key_fields(full, state["active_player"]))
+            owner, active = state["ball_ownership_player"], state["active_player"]
+            if state["game_mode"] == nxt["game_mode"] == "Normal" and state["score"] == nxt["score"] \
+                    and not (owner == active and (P.is_pass(action) or P.is_shot(action))):
+                for i in range(22):
+                    p = state[f"player_{i}"]
+                    kind = "carrier" if i == owner and nxt["ball_ownership_player"] == owner else \
+                        "player" if i not in (owner, active) and p["direction"] != "none" else None
+                    if kind:
+                        count[kind + " steps"] += 1
+                        count[kind + " moves"] += p["zone"] != nxt[f"player_{i}"]["zone"]
+                if owner < 0 and nxt["ball_ownership_player"] < 0 and state["ball_direction"] != "none":
+                    count["loose_ball steps"] += 1
+                    count["loose_ball moves"] += state["ball_zone"] != nxt["ball_zone"]
+            state = nxt
+    return count
+
+
+def test_players_and_the_ball_change_zone_at_grf_pace_over_many_imagined_steps():
+    count = _paced_rollouts(12, 150)
+    for kind in ("player", "carrier"):
+        assert count[kind + " steps"] > 200, kind
+        rate = count[kind + " moves"] / count[kind + " steps"]
+        assert abs(rate - PACE[kind]) < 0.35 * PACE[kind], (kind, rate, PACE[kind])
+
+
+def test_a_carrier_and_a_loose_ball_change_zone_on_their_share_of_the_steps():
+    state = carrier([10, 6])
+    state["player_9"]["direction"] = "east"
+    moved = sum(imagine(S.canonical(state), 0, [], random.Random(s))[0]["player_9"]["zone"] != [10, 6]
+                for s in range(2000))
+    assert abs(moved / 2000 - PACE["carrier"]) < 0.03
+    loose = S.canonical(blank(ball_zone=[14, 8], ball_direction="east"))
+    rolled = sum(imagine(loose, 0, [], random.Random(s))[0]["ball_zone"] != [14, 8] for s in range(2000))
+    assert abs(rolled / 2000 - PACE["loose_ball"]) < 0.04
+
+
+def test_the_game_completes_the_other_players_on_the_simulators_schedule():
+    """Players off the ball whom the simulator did not turn end where it imagined them once the game completes
+    the answer (steps of our own pass or shot, where the simulator moves nobody, left out)."""
+    checked = 0
+    for k, state in enumerate(D.initial_states(60, seed=6)):
+        rng = random.Random(k)
+        action = rng.choice([a for a in range(19) if not (P.is_pass(a) or P.is_shot(a))])
+        full, _ = imagine(state, action, [], rng)
+        nxt = D.complete_next_state(state, action, key_fields(full, state["active_player"]))
+        others = [i for i in range(22) if i not in (state["active_player"], state["ball_ownership_player"],
+                                                    full["ball_ownership_player"])
+                  and full[f"player_{i}"]["direction"] == state[f"player_{i}"]["direction"]]
+        assert [nxt[f"player_{i}"]["zone"] for i in others] == [full[f"player_{i}"]["zone"] for i in others], k
+        checked += sum(full[f"player_{i}"]["zone"] != state[f"player_{i}"]["zone"] for i in others)
+    assert checked > 20                                   # some of them did change zone

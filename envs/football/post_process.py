@@ -2,15 +2,20 @@
 
 The dynamics model is asked for the fields that decide a step (KEY_FIELDS: the step, the score, who owns the
 ball, where the ball is, and where the player we control ends up); the rest follows from the game's mechanics
-as sim_info states them: every other player moves one zone in his direction (nobody moves in the step of a
-goal, after which play restarts), the ball's owner stands in the ball's zone, a movement action turns the
+as sim_info states them: every other player with a direction changes zone at GRF's pace (sim_info's `pace`: on
+that share of the steps, one zone in his direction; nobody moves in the step of a goal, after which play
+restarts), the ball's owner stands in the ball's zone, a movement action turns the
 active player and sets the sticky direction, and a Left player who owns the ball becomes the one we control.
 """
 
 from __future__ import annotations
 
 import copy
+import math
+from pathlib import Path
 from typing import Any
+
+import yaml
 
 from envs.football.state import (
     ACTION_DIRECTION,
@@ -30,6 +35,30 @@ KEY_FIELDS = ("step", "score", "ball_ownership", "ball_ownership_player", "ball_
 OPTIONAL_FIELDS = ("active_player", "game_mode", "ball_direction")
 _FULL = ("sticky_actions", "ball_direction", "player_0", "player_21")
 _DIRECTION_STICKY = set(STICKY_OF_DIRECTION.values())
+_PACE_KEYS = ("player", "carrier", "loose_ball")
+
+
+def _pace() -> dict[str, float]:
+    """sim_info's `pace`: the share of steps on which a player off the ball who has a direction, the ball's
+    carrier and a loose ball change zone (GRF's, measured by benchmarks/grf_pace.py)."""
+    path = Path(__file__).with_name("sim_info.yaml")
+    pace = yaml.safe_load(path.read_text(encoding="utf-8")).get("pace")
+    if not isinstance(pace, dict) or set(pace) != set(_PACE_KEYS) \
+            or not all(isinstance(pace[k], float) and 0 < pace[k] <= 1 for k in _PACE_KEYS):
+        raise ValueError(f"{path}: pace must map {list(_PACE_KEYS)} each to a share of steps in (0, 1], got {pace!r}")
+    return pace
+
+
+PACE = _pace()
+_SPREAD = (math.sqrt(5) - 1) / 2    # golden-ratio offsets spread the players' turns over the steps
+
+
+def on_the_move(step: int, player: int) -> bool:
+    """Whether player `player`, off the ball and with a direction, changes zone in the step from `step`: on a
+    share PACE["player"] of the steps, evenly spaced, each player on steps of his own (the compact state keeps
+    no position within a zone, so the game moves him on a schedule)."""
+    phase = (player * _SPREAD) % 1.0
+    return math.floor((step + 1) * PACE["player"] + phase) > math.floor(step * PACE["player"] + phase)
 
 
 def key_fields(nxt: dict[str, Any], actor: int) -> dict[str, Any]:
@@ -85,8 +114,9 @@ def complete(state: dict[str, Any], action: int, proposed: Any) -> dict[str, Any
     apply_sticky(before, nxt, action)
     if not goal:
         for i in range(22):
-            p = nxt[f"player_{i}"]
-            p["zone"] = step_zone(p["zone"], p["direction"])
+            if on_the_move(before["step"], i):
+                p = nxt[f"player_{i}"]
+                p["zone"] = step_zone(p["zone"], p["direction"])
     nxt[f"player_{actor}"]["zone"] = actor_zone
     if owner >= 0 and owner != actor:
         was = before[f"player_{owner}"]["zone"]

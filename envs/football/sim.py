@@ -6,9 +6,10 @@ primitives (envs/football/primitives.py). Policy rules are `rule(obs)`, dynamics
 `rule(obs, action, nxt)`. Every random choice draws from the request's `rng`.
 
 What the simulator knows of football is the primitives and the mechanics that sim_info states: a step is
-1.8 s; every player moves one zone a step in his direction and a movement action sets the active player's;
-the owner carries the ball; a loose ball rolls one zone a step in its direction and a player in its zone takes
-it; a pass goes to a teammate in the passer's direction; a shot goes in or the defending goalkeeper has the
+1.8 s of the match clock; a player with a direction changes zone, one zone in it, on GRF's share of the steps
+(sim_info's `pace`, measured by benchmarks/grf_pace.py) and a movement action sets the active player's; the
+owner carries the ball, changing zone at the carrier's pace; a loose ball rolls one zone in its direction at
+its own pace and a player in its zone takes it; a pass goes to a teammate in the passer's direction; a shot goes in or the defending goalkeeper has the
 ball; after a goal play restarts at the centre spot with a kick-off; the match ends at step 3000. It knows
 nothing of the rule-based AI or of GRF's opponents. The opponents play the objective sim_info gives any side
 (its agent hint, seen from their end): the one nearest the ball goes to it, their ball carrier runs at our goal
@@ -40,7 +41,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from envs.football import primitives as P
-from envs.football.post_process import apply_sticky, key_fields, step_zone
+from envs.football.post_process import PACE, apply_sticky, key_fields, on_the_move, step_zone
 from envs.football.reading import FootballGrammar
 from envs.football.state import (
     ACTION_NAMES,
@@ -252,13 +253,19 @@ def imagine_with(know: Imagination, state: dict[str, Any], action: int) -> tuple
     if shooter is not None:
         return _their_shot(state, nxt, know, shooter, story)
     for i in range(22):
-        p = nxt[f"player_{i}"]
-        p["zone"] = step_zone(p["zone"], p["direction"])
+        # the carrier and the player we control change zone on GRF's share of the steps, the others on the
+        # game's schedule at the same pace (post_process completes them so)
+        moves = rng.random() < PACE["carrier"] if i == owner else rng.random() < PACE["player"] if i == active \
+            else on_the_move(state["step"], i)
+        if moves:
+            p = nxt[f"player_{i}"]
+            p["zone"] = step_zone(p["zone"], p["direction"])
     if owner >= 0:
         nxt["ball_zone"] = list(nxt[f"player_{owner}"]["zone"])
         nxt["ball_direction"] = nxt[f"player_{owner}"]["direction"]
     else:
-        nxt["ball_zone"] = step_zone(state["ball_zone"], state["ball_direction"])
+        if rng.random() < PACE["loose_ball"]:
+            nxt["ball_zone"] = step_zone(state["ball_zone"], state["ball_direction"])
         here = [i for i in range(22) if nxt[f"player_{i}"]["zone"] == nxt["ball_zone"]]
         if here:
             taker = rng.choice(here)

@@ -39,6 +39,7 @@ observation_space_desc: |-
   - In this text description, the football grass field, which is 120m * 90m in the real world, is divided into 240 zones in the simulator, where "x" ranges from 1 to 20 (left to right from the left team's perspective) and "y" ranges from 1 to 12 (bottom to top).
   - Based on this transformation, the concepts in real-world football field can be mapped to the simulator. For instance: the center circle is at (10, 6), and the lower left corner from the left team's view is at (1, 1), and the upper right corner position of the Right team is (20, 12); the distance from (10, 5) to (11, 5) in the real world is 12m, and the distance from (10, 5) to (10, 6) is 7.5m; the left team's penalty area is zone (1, 4)-(1, 8)-(2, 8)-(2, 4), and the right team's penalty area is zone (20, 4)-(20, 8)-(18, 8)-(18, 4); the center circle position of the field is zone (10, 6), where the game starts.
   - The position of the player is defined by the player's moving in the corresponding direction, including north, northeast, east, southeast, south, southwest, west, northwest (or none when he stands still).
+  - Pace (GRF's own, measured in its matches): a step is 1.8 s of the match clock but players are slow against a zone, so most steps nobody changes zone. A player who is moving changes zone, one zone in his direction, on about 0.10 of the steps (one step in 10); the ball's carrier on about 0.10 of them; a loose ball on about 0.25 of them.
   - Role information: for each team, player roles are fixed: Goalkeeper, Defender, Midfielder or Forward. Players 0-10 are the Left team, 11-21 the Right team.
   - ball_ownership: 1 for the Left team, 2 for the Right team, 0 for no team or during a pass; ball_ownership_player is the owner's index or -1.
   NOTE: Venues never interchange or change. Following the position information is direction, meaning the direction the player is currently facing and the direction of future actions.
@@ -72,15 +73,19 @@ hints:
     the bottom right. Therefore, the most appropriate action for Forward Player 2 in this situation would be:
     action_bottom_right"
   dynamics: >-
-    Give only the key fields of the next observation (one step, 1.8 s, later); the game fills in the rest itself
-    (every other player moves one zone in his direction, the ball's owner stands in the ball's zone). Key fields:
+    Give only the key fields of the next observation (one step, 1.8 s of the clock, later); the game fills in the
+    rest itself (every other player who has a direction changes zone at the pace below, the ball's owner stands
+    in the ball's zone). Key fields:
     step, one more than now; score, a list of two integers [left, right]; ball_ownership, 1 for the Left team,
     2 for the Right team, 0 for no team or during a pass; ball_ownership_player, the owner's index (0-21) or -1;
     ball_zone, the ball's zone [x, y]; active_player_zone, the zone [x, y] of the player you control now. NOTE:
     if a player owns the ball, his zone and the ball zone must be the same. A player moves at most one zone per
-    step. For instance, if the current observation shows the Left team player 3 in zone (12,4) and the chosen
-    action is action_top, the next observation should show him in zone (12,5). After a goal, play restarts from
-    the centre (zone (10, 6)) with a KickOff.
+    step, and at GRF's pace he changes zone on only about 0.10 of the steps (the ball's carrier on about
+    0.10, a loose ball on about 0.25); on the other steps he stays in his zone. For instance, if the
+    current observation shows the Left team player 3 in zone (12,4) and the chosen action is action_top, the
+    next observation shows him in zone (12,5) on about 0.10 of the steps and in zone (12,4) on the others.
+    A pass reaches its receiver, or the opponent who cuts it out, in the next step. After a goal, play restarts
+    from the centre (zone (10, 6)) with a KickOff.
   reward: >-
     Based on the current texted observation and the action set, generate the dense reward of the current
     step's action and state, based on the reward code above. The rewards should be one of -2, -1, 0, 1, or 2.
@@ -92,6 +97,13 @@ inference_format_example:
   dynamics: '{"thought": "the ball and player 3 are in the zone [9,4], the active player controls the ball and goes top, the Right team has a very low chance to intercept, so the ball will be in the zone [9,5] in the next step.", "next_state": {"step": 2, "score": [0, 0], "ball_ownership": 1, "ball_ownership_player": 3, "ball_zone": [9, 5], "active_player_zone": [9, 5]}, "terminal": false}'
   reward: '{"thought": "give your thought to generate the dense reward of the current step''s action and state, based on the reward code above.", "reward": 1}'
   agent: '{"thought": "the ball is one zone to the east, so I run right.", "action": 5}'
+# GRF's pace: the share of steps on which a player off the ball who has a direction, the ball's carrier and a
+# loose ball change zone, measured once by benchmarks/grf_pace.py on development seeds (docs/football.md); the
+# zone simulator moves at it (envs/football/post_process.py) and the text above states it.
+pace:
+  player: 0.10
+  carrier: 0.10
+  loose_ball: 0.25
 # The reward hint's scale: one of -2, -1, 0, 1 or 2 (the simulated reward model clamps to it too).
 reward_range: [-2, 2]
 scope_fields: >-
