@@ -180,10 +180,11 @@ def test_cli_estimate_bad_preset(clean_env: Path) -> None:
 
 
 def test_cli_estimate_uses_the_games_own_preset(clean_env: Path) -> None:
-    """football's paper preset rehearses 7,500 trajectories (75,000 transitions), not the generic 1,500."""
+    """football's paper preset rehearses 2,500 trajectories of 30 steps (75,000 transitions), not the generic
+    1,500 of 10."""
     from flows.cli import app
 
-    result = CliRunner().invoke(app, ["estimate", "football", "--preset", "paper", "--episode-steps", "10", "--json"])
+    result = CliRunner().invoke(app, ["estimate", "football", "--preset", "paper", "--episode-steps", "30", "--json"])
     assert result.exit_code == 0, result.output
     out = json.loads(result.stdout)
     policy = next(r for r in out["roles"] if r["role"] == "policy")

@@ -150,9 +150,13 @@ def test_dynamics_and_reward():
     st = S.from_raw(raw_obs(ball=np.array([-0.45, -0.2, 0.1]), ball_owned_team=0, ball_owned_player=1))
     st["active_player"], st["active_player_role"] = 1, st["player_1"]["role"]
     st = S.canonical(st)
-    ans = _ask("dynamics", "dynamics", knowledge="", observation=DOMAIN.state_text(st), action="5")
-    nxt = DOMAIN.check_next_state(st, 5, DOMAIN.complete_next_state(st, 5, ans["next_state"]))
-    assert nxt["player_1"]["zone"] == [st["player_1"]["zone"][0] + 1, st["player_1"]["zone"][1]]
+    nexts = [DOMAIN.check_next_state(st, 5, DOMAIN.complete_next_state(st, 5, _ask(
+        "dynamics", "dynamics", seed=s, knowledge="", observation=DOMAIN.state_text(st), action="5")["next_state"]))
+        for s in range(60)]
+    moved = [n for n in nexts if n["player_1"]["zone"] != st["player_1"]["zone"]]
+    assert 0 < len(moved) < 20                                    # on the carrier's share of the steps (sim_info)
+    assert all(n["player_1"]["zone"] == [st["player_1"]["zone"][0] + 1, st["player_1"]["zone"][1]] for n in moved)
+    nxt = moved[0]
     assert nxt["ball_zone"] == nxt["player_1"]["zone"] and "Right" in nxt["sticky_actions"]
     gained = _ask("extract", "reward", text="Each zone gained towards the opponent's goal with the ball still in the "
                   "team's possession is encouraging behaviour.")["snippets"]
