@@ -73,16 +73,18 @@ def _after_a_loss(rest: list[Transition]) -> str:
 
 
 def workspace_trajectories(workspace: Path) -> list[list[Transition]]:
-    """The workspace's imagined trajectories (read_dataset orders them by trajectory and step)."""
+    """The workspace's imagined trajectories (read_dataset orders them by trajectory and step), less the steps
+    whose next state stayed invalid (kept as the model gave it, flagged state_valid; its trajectory ends there)."""
     from flows.rehearse import dataset_dir
     from uri_core.rehearse.dataset import read_dataset
     from uri_core.settings import load_settings
 
     table = read_dataset(dataset_dir(load_settings(home=str(workspace))))
     out: dict[str, list[Transition]] = {}
-    for tid, state, action, nxt in zip(*(table.column(c).to_pylist() for c in
-                                         ("trajectory_id", "state_json", "action", "next_state_json")), strict=True):
-        out.setdefault(tid, []).append((json.loads(state), int(action), json.loads(nxt)))
+    for tid, state, action, nxt, valid in zip(*(table.column(c).to_pylist() for c in (
+            "trajectory_id", "state_json", "action", "next_state_json", "state_valid")), strict=True):
+        if valid:
+            out.setdefault(tid, []).append((json.loads(state), int(action), json.loads(nxt)))
     return list(out.values())
 
 
