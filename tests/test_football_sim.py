@@ -19,7 +19,7 @@ import pytest
 from envs.football import FootballDomain
 from envs.football import primitives as P
 from envs.football import state as S
-from envs.football.post_process import PACE, key_fields
+from envs.football.post_process import PACE, key_fields, step_zone
 from envs.football.sim import GRAMMAR, PARAMS, FootballResponder, imagine, mirror, policy_action
 from uri_core.llm.sim import parse_request
 from uri_core.prompts import build
@@ -473,7 +473,8 @@ def test_sim_info_states_the_pace_the_simulator_moves_at():
 
 def _paced_rollouts(n_states: int, steps: int) -> Counter:
     """Imagined steps as rehearsal makes them (the simulator's key fields, completed by the game), from real
-    initial states under uniform actions; zone changes counted per kind of player and for a loose ball."""
+    initial states under uniform actions; zone changes counted per kind of player (of those whose direction
+    leads on to the pitch) and for a loose ball."""
     count: Counter = Counter()
     for k, state in enumerate(D.initial_states(n_states, seed=5)):
         rng = random.Random(k)
@@ -488,6 +489,8 @@ def _paced_rollouts(n_states: int, steps: int) -> Counter:
                     p = state[f"player_{i}"]
                     kind = "carrier" if i == owner and nxt["ball_ownership_player"] == owner else \
                         "player" if i not in (owner, active) and p["direction"] != "none" else None
+                    if step_zone(p["zone"], p["direction"]) == p["zone"]:
+                        kind = None                  # his direction points off the pitch: he cannot move
                     if kind:
                         count[kind + " steps"] += 1
                         count[kind + " moves"] += p["zone"] != nxt[f"player_{i}"]["zone"]
