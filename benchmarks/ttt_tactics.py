@@ -7,7 +7,8 @@ prints, over all 2,423 positions (envs/tictactoe/tactics.py), the share where it
 positions), blocks a must-block (512) and plays a game-theoretically optimal move (exact minimax), beside the
 exact evaluation of the same checkpoint. It also prints what the imaginary data covers: the positions with X to
 move that its rows start from, the same three shares for the moves the data made there (the behaviour policy
-as the data shows it), and the policy's shares in the positions the data covers and in those it does not.
+as the data shows it), and the policy's shares in the positions the data covers and in those it does not, and
+in the positions the data or one of its images under the board's 8 symmetries covers and in the others.
 
 --seed sets the training seed (URI_SEED: the rollouts' and the training's); the LLM behaviour policy plays no
 matches unless --behaviour-games says how many (its moves cost LLM calls). --workspaces reads existing
@@ -70,8 +71,11 @@ def analyse(name: str, workspace: Path) -> dict[str, Any]:
            "checkpoint": str(checkpoint.relative_to(workspace)), "transitions": table.num_rows}
     row |= {f"data_{k}": v for k, v in shares_row("data", data_shares).items() if k != "policy"}
     covered = set(data.boards)
-    for part, boards in (("covered", [b for b in ALL if b in covered]), ("uncovered", [b for b in ALL if b not in covered])):
-        row |= {f"{part}_{k}": v for k, v in shares_row(part, tactic_shares(policy, boards)).items() if k != "policy"}
+    images = {game.transform(b, cells) for b in covered for cells in game.SYMMETRIES.values()}
+    for part, held in (("covered", covered), ("image", images)):
+        for side, boards in ((part, [b for b in ALL if b in held]), (f"un{part}", [b for b in ALL if b not in held])):
+            row |= {f"{side}_{k}": v for k, v in shares_row(side, tactic_shares(policy, boards)).items()
+                    if k != "policy"}
     return row
 
 
@@ -85,13 +89,15 @@ def run_books(workspace: str, seed: int, behaviour_games: int) -> dict[str, Path
     return {name: variant_workspace(Path(workspace).resolve(), name) for name in BOOKS}
 
 
-def split_table(rows: list[dict[str, Any]]) -> str:
-    """The policy's shares in the positions its data starts a row from, and in the others."""
-    out = ["| book | win: covered | win: not covered | block: covered | block: not covered | optimal: covered | "
-           "optimal: not covered |", "|---|---|---|---|---|---|---|"]
+def split_table(rows: list[dict[str, Any]], part: str = "covered") -> str:
+    """The policy's shares in the positions its data starts a row from, and in the others; with `part`
+    "image", in the positions the data or an image of it under the board's symmetries starts a row from."""
+    what = "covered" if part == "covered" else "covered by an image"
+    out = [f"| book | win: {what} | win: not | block: {what} | block: not | optimal: {what} | optimal: not |",
+           "|---|---|---|---|---|---|---|"]
     for r in rows:
-        cells = [f"{r[f'{part}_{t}_share']:.3f} ({r[f'{part}_{t}_positions']})" for t in ("win", "block", "optimal")
-                 for part in ("covered", "uncovered")]
+        cells = [f"{r[f'{side}_{t}_share']:.3f} ({r[f'{side}_{t}_positions']})" for t in ("win", "block", "optimal")
+                 for side in (part, f"un{part}")]
         out.append(f"| {r['book']} | " + " | ".join(cells) + " |")
     return "\n".join(out)
 
@@ -124,8 +130,9 @@ def main() -> None:
     if args.report:
         rows = [json.loads(line) for line in args.report.read_text().splitlines() if line.strip()]
         print(table(rows))
-        if "covered_win_share" in rows[0]:
-            print("\n" + split_table(rows))
+        for part in ("covered", "image"):
+            if f"{part}_win_share" in rows[0]:
+                print("\n" + split_table(rows, part))
         return
     started = time.perf_counter()
     if args.workspaces:
@@ -139,6 +146,7 @@ def main() -> None:
     rows = [analyse(name, ws) for name, ws in found.items()]
     print(table(rows))
     print("\n" + split_table(rows))
+    print("\n" + split_table(rows, "image"))
     print(f"\nwall time: {time.perf_counter() - started:.0f} s")
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)

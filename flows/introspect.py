@@ -17,6 +17,7 @@ from flows.common import markdown_table, runtime
 from flows.preflight import settings_for
 from flows.rehearse import dataset_dir
 from flows.reports import plot_tsne, write_json
+from uri_core.domain import require_symmetries
 from uri_core.rehearse.dataset import arrays, read_dataset, write_table
 from uri_core.settings import Settings
 
@@ -58,10 +59,13 @@ def uncertainty_task(domain: str, settings: Settings, fingerprint: str, n: int) 
 def ciql_task(domain: str, settings: Settings, fingerprint: str, steps: int, eta_t: float,
               eta_r: float) -> list[str]:
     """The checkpoints' paths relative to the workspace (a copied workspace's cached result is its own)."""
+    from uri_core.introspect.augment import augment_symmetries
     from uri_core.introspect.ciql import train_ciql
 
     rt = runtime(domain, settings)
     table = read_dataset(settings.workspace / "datasets" / "imaginary_scored.parquet")
+    if settings.introspect.augment_symmetries:
+        table = augment_symmetries(table, rt.domain)
     a = arrays(table)
     cfg = settings.introspect.model_copy(update={"eta_t": eta_t, "eta_r": eta_r})
     paths = train_ciql(a["obs"], a["actions"], a["rewards"], a["terminals"], a["timeouts"], rt.domain.n_actions, cfg,
@@ -81,7 +85,9 @@ def models_dir(settings: Settings) -> Path:
     """One folder per variant of the backup, so that an ablation never overwrites another's checkpoints."""
     c = settings.introspect
     kind = "" if c.uncertainty == "std" else f"-{c.uncertainty}"
-    return settings.workspace / "models" / f"ciql{kind}-etaT{_g(c.eta_t)}-etaR{_g(c.eta_r)}-alpha{c.alpha:g}"
+    images = "-symmetries" if c.augment_symmetries else ""
+    return (settings.workspace / "models"
+            / f"ciql{kind}-etaT{_g(c.eta_t)}-etaR{_g(c.eta_r)}-alpha{c.alpha:g}{images}")
 
 
 def _g(eta: float | str) -> str:
@@ -97,6 +103,8 @@ def run_introspect(domain: str, settings: Settings) -> dict[str, Any]:
     folder = dataset_dir(settings)
     rt = runtime(domain, settings)
     cfg = settings.introspect
+    if cfg.augment_symmetries:
+        require_symmetries(rt.domain)
     full = read_dataset(folder)
     table = trainable(full, rt.domain.n_actions)
     if table.num_rows < full.num_rows:

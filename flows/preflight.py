@@ -12,7 +12,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from uri_core.domain import load_domain
+from uri_core.domain import load_domain, require_symmetries
 from uri_core.llm.credentials import check_credentials
 from uri_core.settings import Settings, load_settings, preset_for
 from uri_core.understand.ingest import ingest
@@ -46,8 +46,10 @@ def preflight(domain: str, settings: Settings, book: Path | None = None, roles: 
               fresh: bool = False) -> None:
     """Refuse bad input before any work: an unknown domain, a role's model that cannot be reached, a
     workspace that cannot be written, and, where `book` is given, a book that does not read as paragraphs
-    or (unless `fresh`) is not the one the workspace holds. Writes nothing."""
-    load_domain(domain)
+    or (unless `fresh`) is not the one the workspace holds, and a setting the game cannot honour. Writes nothing."""
+    game = load_domain(domain)
+    if settings.introspect.augment_symmetries:
+        require_symmetries(game)
     check_credentials(settings, domain, roles)
     check_usable(settings.workspace)
     if book is not None:

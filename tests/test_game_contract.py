@@ -62,6 +62,16 @@ def test_a_games_states_are_what_its_checks_and_network_read(name: str) -> None:
 
 
 @pytest.mark.parametrize("name", GAMES)
+def test_a_symmetry_maps_a_state_and_its_legal_actions_together(name: str) -> None:
+    game = load_domain(name)
+    for symmetry in game.symmetries():
+        for state in game.initial_states(3, seed=0):
+            image = symmetry.state(state)
+            assert image is not state and game.state_vector(image).shape == (game.state_dim,)
+            assert sorted(game.legal_actions(image)) == sorted(symmetry.action(a) for a in game.legal_actions(state))
+
+
+@pytest.mark.parametrize("name", GAMES)
 def test_an_action_is_shown_as_its_index_first(name: str) -> None:
     """The prompts and `uri play` show an action as Domain.action_text; the simulated provider and a model's
     answer read its index, so the text starts with it."""

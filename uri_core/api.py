@@ -5,7 +5,7 @@ subclasses `Domain`, and where it brings an offline simulated responder it build
 the pseudocode interpreter and the rules below. Anything not named here is internal and may change.
 """
 
-from uri_core.domain import Domain, DomainError, IllegalAction, InvalidState, Opponent, SimInfo
+from uri_core.domain import Domain, DomainError, IllegalAction, InvalidState, Opponent, SimInfo, Symmetry
 from uri_core.evaluate import wilson
 from uri_core.llm.sim import SimRequest, SimResponder
 from uri_core.players import LLMAgentPlayer, llm_players
@@ -33,7 +33,7 @@ from uri_core.sim.rules import (
 
 __all__ = [
     "LAST", "Clause", "Domain", "DomainError", "Effects", "IllegalAction", "Interpreter", "InvalidState",
-    "LLMAgentPlayer", "Opponent", "SimInfo", "SimRequest", "SimResponder", "SimSettings", "Statement", "Token",
+    "LLMAgentPlayer", "Opponent", "SimInfo", "SimRequest", "SimResponder", "SimSettings", "Statement", "Symmetry", "Token",
     "aggregate", "agreed", "all_values", "bind_composers", "choose", "choose_open", "compose", "describe",
     "error_chance", "expand", "extract", "first_value", "knowledge_codes", "llm_players", "reader", "runnable",
     "wilson",

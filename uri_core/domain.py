@@ -17,6 +17,7 @@ has a default that says "this game has none":
 | `terminal_side` | None | `uri play`: "opponent" (a person plays the environment's other side against the policy) or "player" (a person plays the learner's side, the policy's move shown) |
 | `sim_responder()` | None | the offline simulated provider `sim/<game>`; without it the game runs with real models only |
 | `generate_tutorial()` | none | `uri book`: a tutorial written from expert trajectories |
+| `symmetries()` | none | `introspect.augment_symmetries`: the training also learns from every imagined trajectory's images |
 
 **How the environment reports the state**: `make_env()` returns a gymnasium env whose `reset()` and every
 `step()` put the state dict (the one `state_text`, `state_vector`, `legal_actions` and the players read) in
@@ -29,6 +30,8 @@ from __future__ import annotations
 
 import functools
 from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass
 from importlib.metadata import entry_points
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
@@ -88,6 +91,17 @@ class SimInfo(BaseModel):
     def load(cls, path: Path) -> SimInfo:
         with open(path, encoding="utf-8") as fh:
             return cls.model_validate(yaml.safe_load(fh))
+
+
+@dataclass(frozen=True)
+class Symmetry:
+    """A transformation of the game under which it stays the same game: applied to a legal transition's state,
+    action and next state together, it gives a legal transition with the same reward and the same end (Tic-Tac-Toe:
+    a rotation or reflection of the board, its action the cell the move's cell lands on)."""
+
+    name: str
+    state: Callable[[dict[str, Any]], dict[str, Any]]
+    action: Callable[[int], int]
 
 
 class Opponent(ABC):
@@ -161,6 +175,11 @@ class Domain(ABC):
         """`n` states drawn from the game's state space where the learner is to move (the paper's section 5.3:
         initial states "sampled from S"), the starts of the share `rehearse.sampled_starts` of trajectories."""
         raise ValueError(f"{self.name} samples no states from its state space: set rehearse.sampled_starts to 0")
+
+    def symmetries(self) -> tuple[Symmetry, ...]:
+        """The game's symmetries other than the identity (introspect.augment_symmetries trains on every imagined
+        trajectory and its image under each); none by default."""
+        return ()
 
     @abstractmethod
     def state_vector(self, state: dict[str, Any]) -> np.ndarray:
@@ -252,6 +271,15 @@ class Domain(ABC):
     def sim_responder(self) -> SimResponder | None:
         """The offline simulated provider's answers for this game, or None: then only real models play it."""
         return None
+
+
+def require_symmetries(domain: Domain) -> tuple[Symmetry, ...]:
+    """The game's symmetries; a ValueError naming the setting where it has none."""
+    symmetries = domain.symmetries()
+    if not symmetries:
+        raise ValueError(f"{domain.name} has no symmetries (Domain.symmetries): set introspect.augment_symmetries "
+                         "to false")
+    return symmetries
 
 
 @functools.cache

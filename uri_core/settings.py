@@ -170,6 +170,9 @@ class IntrospectSettings(BaseModel):
     penalty_share: float = Field(default=0.25, ge=0, description="the rule: eta_T, eta_R set so that each term's "
                                  "mean is penalty_share / 2 of the rewards' std")
     alpha: float = 60.0
+    augment_symmetries: bool = Field(default=False, description="CQL also trains on every imagined trajectory's "
+                                     "image under each of the game's symmetries (Domain.symmetries); the "
+                                     "uncertainty ensemble sees the imagined rows only")
     gamma: float = 0.99
     batch_size: int = 256
     steps: int = 20000

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -12,7 +13,7 @@ from envs.tictactoe import game
 from envs.tictactoe.env import ENV_ID, TicTacToeEnv, register
 from envs.tictactoe.observation import state_from_text
 from envs.tictactoe.players import MinimaxNoisePlayer, MinimaxPlayer, RandomPlayer
-from uri_core.domain import Domain, IllegalAction, InvalidState, Opponent, SimInfo
+from uri_core.domain import Domain, IllegalAction, InvalidState, Opponent, SimInfo, Symmetry
 from uri_core.players import llm_players
 
 register()
@@ -44,13 +45,14 @@ class TicTacToeDomain(Domain):
         return measured.get(preset) or measured["default"]
 
     def presets(self) -> dict[str, dict[str, Any]]:
-        """The demo starts half its trajectories from positions sampled from the reachable ones with X to move and
-        trains less conservatively (alpha 1): from the empty board alone its data covers little of the board, and
-        at alpha 5 a position seen once keeps the move seen there (docs/tictactoe-coverage.md)."""
+        """The demo starts half its trajectories from positions sampled from the reachable ones with X to move, and
+        CQL also trains on every trajectory's images under the board's symmetries: from the empty board alone its
+        data covers little of the board, and a block learned in one position carries to its 7 images only when
+        they are in the data (docs/tictactoe-coverage.md)."""
         from uri_core.settings import PRESETS
         demo = PRESETS["demo"]
         return {"demo": {**demo, "rehearse": {**demo.get("rehearse", {}), "sampled_starts": 0.5},
-                         "introspect": {**demo["introspect"], "alpha": 1.0}}}
+                         "introspect": {**demo["introspect"], "augment_symmetries": True}}}
 
     def ablation_books(self) -> dict[str, Path]:
         folder = _HERE / "ablation"
@@ -87,6 +89,12 @@ class TicTacToeDomain(Domain):
         pool = game.positions_to_move(game.X)
         picks = np.random.default_rng(seed).integers(len(pool), size=n)
         return [game.make_state(pool[int(i)], game.X) for i in picks]
+
+    def symmetries(self) -> tuple[Symmetry, ...]:
+        """The board's 7 rotations and reflections other than the identity: each maps lines to lines, so a move,
+        its reply, the reward and the game's end all carry over to the image."""
+        return tuple(Symmetry(name, functools.partial(_transform_state, cells), cells.__getitem__)
+                     for name, cells in game.SYMMETRIES.items() if name != "identity")
 
     def state_vector(self, state: dict[str, Any]) -> np.ndarray:
         board, turn = self._parse(state)
@@ -187,3 +195,8 @@ class TicTacToeDomain(Domain):
     def sim_responder(self):
         from envs.tictactoe.sim import TicTacToeResponder
         return TicTacToeResponder()
+
+
+def _transform_state(cells: tuple[int, ...], state: dict[str, Any]) -> dict[str, Any]:
+    board, turn = game.parse_state(state)
+    return game.make_state(game.transform(board, cells), turn)

@@ -104,6 +104,32 @@ def optimal_moves(board: Board, player: int) -> list[int]:
     return [c for c, v in values.items() if v == best]
 
 
+def _cell_map(transform) -> tuple[int, ...]:
+    """Where each cell goes under a map of (row, column) on the 3x3 grid."""
+    return tuple(3 * r + c for r, c in (transform(i // 3, i % 3) for i in range(9)))
+
+
+# The board's 8 symmetries (the dihedral group of the square) as cell maps: a mark in cell i moves to cell m[i].
+SYMMETRIES: dict[str, tuple[int, ...]] = {
+    "identity": _cell_map(lambda r, c: (r, c)),
+    "rotate 90": _cell_map(lambda r, c: (c, 2 - r)),
+    "rotate 180": _cell_map(lambda r, c: (2 - r, 2 - c)),
+    "rotate 270": _cell_map(lambda r, c: (2 - c, r)),
+    "mirror left-right": _cell_map(lambda r, c: (r, 2 - c)),
+    "mirror top-bottom": _cell_map(lambda r, c: (2 - r, c)),
+    "mirror main diagonal": _cell_map(lambda r, c: (c, r)),
+    "mirror anti-diagonal": _cell_map(lambda r, c: (2 - c, 2 - r)),
+}
+
+
+def transform(board: Board, cells: tuple[int, ...]) -> Board:
+    """The board with the mark of each cell i moved to cell cells[i]."""
+    out = [EMPTY] * 9
+    for i, v in enumerate(board):
+        out[cells[i]] = v
+    return tuple(out)
+
+
 def parse_state(state: dict[str, Any]) -> tuple[Board, int]:
     """The board and the player to move of a state dict; ValueError naming the bad field."""
     if not isinstance(state, dict):
