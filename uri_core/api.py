@@ -6,7 +6,7 @@ builds its answers from the reader, the pseudocode interpreter and the rules bel
 internal and may change.
 """
 
-from uri_core.domain import Domain, DomainError, IllegalAction, InvalidState, Opponent, SimInfo
+from uri_core.domain import Domain, DomainError, IllegalAction, InvalidState, Opponent, SimInfo, Symmetry
 from uri_core.evaluate import wilson
 from uri_core.players import LLMAgentPlayer, llm_players
 from uri_core.sim import reader
@@ -36,7 +36,7 @@ from uri_core.sim.settings import SimSettings
 __all__ = [
     "LAST", "BaseResponder", "Clause", "Domain", "DomainError", "Effects", "IllegalAction", "Interpreter",
     "InvalidState", "LLMAgentPlayer", "Opponent", "SimInfo", "SimRequest", "SimResponder", "SimSettings",
-    "Statement", "Token", "aggregate", "agreed", "all_values", "bind_composers", "choose", "choose_open", "compose",
-    "describe", "error_chance", "expand", "extract", "first_value", "knowledge_codes", "llm_players", "reader",
-    "runnable", "wilson",
+    "Statement", "Symmetry", "Token", "aggregate", "agreed", "all_values", "bind_composers", "choose", "choose_open",
+    "compose", "describe", "error_chance", "expand", "extract", "first_value", "knowledge_codes", "llm_players",
+    "reader", "runnable", "wilson",
 ]
