@@ -48,6 +48,8 @@ LEXICON: tuple[tuple[str, str], ...] = (
      r"|the person you are playing", "OPP"),
     (r"beginners?|novices?|newcomers?|weaker players?|a child|children", "NOVICE"),
     (r"yourself|themselves|himself|herself|ourselves", "REFLEXIVE"),
+    # "the player ... his or her own line": the pronoun pair stands for the clause's subject
+    (r"(?:his or her|her or his)(?: own)?|he or she|she or he|him or her|himself or herself", "OWN"),
     (r"they|them|their|theirs|themselves|he|him|his|she|her|hers", "THEY"),
     (r"you|your|yours|your own|we|our|ours|us|i|me|my|mine|the mover|the player to move"
      r"|the side to move|the player whose turn it is", "SELF"),
@@ -62,7 +64,7 @@ LEXICON: tuple[tuple[str, str], ...] = (
      r"|decent|smart|clever|attentive|serious|capable", "CAREFUL"),
     (r"weak|careless|random|inexperienced|casual|sloppy", "WEAK"),
     # cells
-    (r"(?:the )?(?:diagonally )?opposite corner|the corner opposite|the far corner|the facing corner"
+    (r"(?:the )?(?:diagonally )?opposite corner|(?:the )?corner (?:that is )?(?:diagonally )?(?:opposite|facing)(?! side)|the corner opposite|the far corner|the facing corner"
      r"|the other end of the diagonal|(?:the )?corner facing (?:it|that one|theirs|them)|(?:the )?(?:corner|one|square|cell|box|spot) (?:diagonally )?(?:straight )?across"
      r" from (?:it|that|that one|theirs|them|their corner|the other)", "OPPOSITE_CORNER"),
     (r"(?:the )?middle (?:row|column)|(?:the )?(?:top|bottom|first|last|third) (?:row|column)"
@@ -75,7 +77,8 @@ LEXICON: tuple[tuple[str, str], ...] = (
     (r"(?:cell|square|position) [0-35-8]", "CELL_NUMBER"),
     (rf"any (?:empty |free |open |other |remaining )?{_CELL}|anywhere(?: else)?|somewhere(?: else)?|elsewhere"
      rf"|any move|wherever (?:they|he|she|you) (?:like|likes|please|pleases)", "ANY_CELL"),
-    (rf"(?:the )?crossing {_CELL}|(?:a|the) {_CELL} where two (?:of (?:your|their|his|her|the) )?lines (?:cross|meet)"
+    (rf"(?:the )?(?:crossing|intersecting|intersection) {_CELL}|{_CELL} (?:at|in) which two (?:of (?:your|their|his|her|the"
+     rf"|the opponent's|the player's) )?(?:own )?lines (?:cross|meet|intersect)|(?:a|the) {_CELL} where two (?:of (?:your|their|his|her|the) )?lines (?:cross|meet)"
      rf"|where (?:two (?:of )?)?(?:your |their |his |her |the )?(?:own |opponent's )?lines (?:cross|meet|intersect)"
      rf"|(?:the )?intersection", "CROSSING"),
     (rf"(?:that|this|the)(?: empty| open| free)? (?:third|remaining|missing|last|open|free|vacant|only|empty) {_CELL}"
@@ -84,7 +87,8 @@ LEXICON: tuple[tuple[str, str], ...] = (
     # lines, threats, forks, wins
     (r"forks?|forking|double threats?|double attacks?|two threats(?: at once)?|two (?:winning )?(?:threats|lines) at once"
      r"|two ways to win|two winning (?:lines|threats|cells|moves)|two open lines", "FORK"),
-    (r"two in a (?:row|line|column|diagonal)|two (?:marks )?lined up|two (?:marks |symbols |pieces )?in (?:a|one) (?:row|line|column|diagonal)"
+    (rf"two[ -]in[ -]a[ -](?:row|line|column|diagonal)|two (?:of (?:the )?)?(?:{_CELL}|marks) (?:of|in|on|along) (?:a|an|one|the same"
+     rf"|any) (?:line|row|column|diagonal)|two (?:marks )?lined up|two (?:marks |symbols |pieces )?in (?:a|one) (?:row|line|column|diagonal)"
      r"|open (?:two|line|row)|threats?|winning threat|two of (?:your|their|his|her|the same) (?:marks|symbols)"
      r"|about to win|one (?:move|step|mark) (?:away )?from (?:winning|a win|victory)|set to win|poised to win"
      r"|(?:can|could) win (?:on|with|in) (?:the|their|his|her|your) next move", "THREAT"),
@@ -142,7 +146,8 @@ CONCEPTS: dict[str, tuple[str, ...]] = {
     "TAKE": ("take", "choose.v.01", "play", "place", "put", "occupy", "claim", "grab", "seize", "pick", "secure",
              "prefer", "favour", "favor", "capture", "go for", "go in", "go into", "go to", "go after", "move in",
              "move into", "move to", "look for", "check for", "aim for", "hunt for", "search for"),
-    "CREATE": ("make.v.03", "build", "form", "engineer", "arrange", "prepare", "generate", "produce", "threaten", "get"),
+    "CREATE": ("make.v.03", "build", "form", "engineer", "arrange", "prepare", "generate", "produce", "threaten", "get",
+               "construct", "establish", "set up"),
     "LEAVE": ("leave", "let.v.01", "give", "hand", "offer", "present"),
     "HOLD": ("hold", "have", "own", "control"),
     "END": ("end", "conclude", "terminate"),
@@ -214,6 +219,8 @@ def _owner(tokens: list[Token], i: int) -> str:
     after = tokens[i + 1:i + 4]
     if after and after[0].text in ("of", "for"):
         for tok in after[1:]:
+            if tok.concept == "OWN":
+                return "subject"
             if tok.concept in ("OPP", "NOVICE"):
                 return "other"
             if tok.concept == "THEY":
@@ -517,7 +524,10 @@ class TicTacToeGrammar:
         if not kind and any(p.target == "THAT_CELL" for p in found) and not clause.has("NEG", "CANNOT"):
             # "Do you have two in a line with the third box empty? Fill that box.": the cell of the sentence before
             for before in reversed(clause.earlier[-2:]):
-                owner, kind = self.context(before.words)
+                # what the clause before checks ("examine whether the opponent holds two ...") before its condition
+                owner, kind = self.context(before.main)
+                if not kind:
+                    owner, kind = self.context(before.words)
                 if kind:
                     break
         context = {"other": "opponent(player)", "me": "player"}.get(owner, "")
@@ -555,7 +565,9 @@ class TicTacToeGrammar:
         subject = _subject(clause.main)
         head = ["after = place(board, action, player)"]
         out: list[Statement] = []
-        lines_win = "LINE3" in concepts or "WIN" in concepts and "LINE" in concepts
+        main_concepts = clause.concepts()
+        lines_win = ("LINE3" in concepts or "WIN" in main_concepts and "LINE" in main_concepts) and \
+            not clause.has("CAUTION") and not any(c in ("NEG", "CANNOT") for c in clause.concepts("condition"))
         if lines_win and ("WIN" in concepts or "END" in concepts) and "THREAT" not in concepts and \
                 "DRAW" not in concepts and subject not in ("other", "they"):
             out.append(self._statement("dynamics", clause, "has_line(after, player)", ["return game_over(player)"],

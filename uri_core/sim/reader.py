@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 from uri_core.sim.rules import LAST
-from uri_core.sim.wordnet import Concepts
+from uri_core.sim.wordnet import Concepts, is_noun
 
 # ------------------------------------------------------------------------------------------- the words
 # Each entry: a regular expression over lower-case text (word boundaries added) and its concept.
@@ -46,8 +46,9 @@ ENGLISH: tuple[tuple[str, str], ...] = (
      r"|recommended|preferred|strongest|safest|safe)(?: (?:move|choice|reply|answer|idea|plan|option|cell|square))?"
      r"|the (?:best|strongest|right|correct|ideal|safest)(?: first| opening| next)? (?:move|choice|reply|answer|play)"
      r" (?:is|are)", "EVAL_GOOD"),
-    (r"take care|be careful|watch out|make certain|check whether|check that|see whether", "CAUTION"),
-    (r"cannot|can not|could not|unable to|fails? to|failing to|failed to|neglect(?:s|ing)? to|miss(?:es|ing)?"
+    (r"take care|be careful|watch out|make certain|(?:check|examine|see|ask (?:yourself )?|consider|determine|look to see)"
+     r" (?:whether|if)|check that", "CAUTION"),
+    (r"cannot|can not|could not|unable to|fails? to|failing to|failed to|failures? to|neglect(?:s|ing)? to|miss(?:es|ing)?"
      r"|forget(?:s|ting)? to|omit(?:s|ting)? to", "CANNOT"),
     # conditions
     (r"if|when|whenever|once|as soon as|in case|provided(?: that)?|assuming|whereever|wherever|as long as"
@@ -67,13 +68,15 @@ ENGLISH: tuple[tuple[str, str], ...] = (
     (r"ninthly|ninth", "ORDER:9"),
     (r"tenth", "ORDER:10"),
     (r"then|next|after that|afterwards|after this|subsequently|otherwise|failing (?:that|this)|if not|else", "ORDER:NEXT"),
-    (r"finally|lastly|last of all|last|as a last resort|last resort|if all else fails"
+    (r"finally|lastly|last of all|as a last resort|last resort|last|if all else fails"
      r"|as a fallback|(?:if|when) nothing (?:else|more urgent|better)(?: (?:applies|works|is possible|is on the board"
      r"|is left|remains|is available|is there))?|(?:if |when )?none of (?:these|the above|them|those)(?: rules?| ideas?| moves?)?"
      r"(?: (?:applies|apply|fits?|works?|is possible|is available))?|nothing (?:more urgent|better|else)"
-     r"|only (?:then|at the end)|lowest priority|least of all|final (?:priority|rule|step|resort)|(?:if|when) (?:none|no \w+) (?:of (?:that|this|these|those"
-     r"|the above|them) |above |so far )?(?:applies|apply|fits?|works?|is possible|helps?)|no better (?:choice|option|move)"
+     r"|only (?:then|at the end)|lowest priority|least of all|final (?:priority|rule|step|resort)|(?:if|when) (?:none|no \w+)"
+     r" (?:of (?:that|this|these|those|the above|them) |above |so far )?(?:applies|apply|fits?|works?|is possible|helps?)|no better (?:choice|option|move)"
      r"|(?:when|if) (?:you have|there is|you have got|you have) no (?:other |better )?choice", "ORDER:LAST"),
+    (r"(?:if|when|where) none of (?:the foregoing|the preceding|the previous|the above|the rules above|these|those)"
+     r" (?:applies|apply|fits?|holds?)", "ORDER:REST"),
     (r"comes? before|goes? before|takes? precedence over|(?:is|are) more important than|matters? more than"
      r"|ahead of|beats?|trumps?|outranks?|before", "BEFORE"),
     (r"comes? after|(?:is|are) less important than|only after|after", "AFTER"),
@@ -97,7 +100,7 @@ _CONTRACTIONS = ((r"\bcan't\b", "cannot"), (r"\bwon't\b", "will not"), (r"\bn't\
                  (r"'ve\b", " have"), (r"\blet's\b", "let us"))
 _SENTENCE_END = re.compile(r"(?<=[.!?])\s+(?=[\"'(\[]?[A-Z0-9+\-−])")
 # Where a sentence splits into clauses; the separator is kept (a clause after ":" elaborates the one before).
-_CLAUSE_SPLIT = re.compile(r"(\s*;\s*|\s*:\s+|,\s+(?=(?:but|so|yet|and then|then|and so|or else|otherwise|whereas|while)\b)"
+_CLAUSE_SPLIT = re.compile(r"(\s*;\s*|\s*:\s+|,\s+(?=(?:after which|whereupon|at which point)\b)|,\s+(?=(?:but|so|yet|and then|then|and so|or else|otherwise|whereas|while)\b)"
                            r"|\s+(?=(?:but|whereas)\b)|,\s+and\s+(?=(?:you|they|the|a|an|it|we|he|she|x|o|your|their|when|if|whenever"
                            r"|once|unless)\b))",
                            re.IGNORECASE)
@@ -262,9 +265,19 @@ def _until_comma(part: list[Token]) -> tuple[list[Token], list[Token]]:
 _LEADING_CONDITION = ("on", "against", "with", "in", "at", "during", "after", "before", "given", "for")
 
 
+def _opens_condition(toks: list[Token]) -> bool:
+    """Whether a clause opens with a condition: "if", "when", "unless" ..., a leading "where" ("Where the opponent
+    holds the centre, take a corner"), or "should" inverted before its subject ("Should they fork, ...")."""
+    if not toks:
+        return False
+    if toks[0].concept in ("COND", "UNLESS"):
+        return True
+    return toks[0].text in ("where", "should") and any(t.text == "," for t in toks[2:])
+
+
 def _split_condition(toks: list[Token]) -> tuple[list[Token], list[Token], bool]:
     """(condition, main, unless) of a clause's tokens."""
-    if toks and toks[0].concept in ("COND", "UNLESS"):
+    if _opens_condition(toks):
         unless = toks[0].concept == "UNLESS"
         head, rest = _until_comma(toks[1:])
         if rest:
@@ -285,17 +298,43 @@ def _split_condition(toks: list[Token]) -> tuple[list[Token], list[Token], bool]
     return [], toks, False
 
 
+_ORDINALS = frozenset("first second third fourth fifth sixth seventh eighth ninth tenth last final next".split())
+# nouns after which an ordinal ranks ("the second priority"); before any other noun it only describes ("the third cell")
+_RANKING_NOUNS = frozenset("priority priorities rule rules step steps thing things tip tips job duty concern principle "
+                           "task order choice preference option idea resort".split())
+
+
+def _describes(toks: list[Token], i: int) -> bool:
+    """Whether the ordinal at i is an adjective of a noun ("the third cell is vacant", "the last box is free",
+    "the first participant to ..."), not an order word: inside the clause and followed by a word that is not a
+    ranking noun."""
+    if toks[i].text not in _ORDINALS:
+        return False
+    following = toks[i + 1] if i + 1 < len(toks) else None
+    if following is None or following.text in _RANKING_NOUNS or not following.text.isalpha():
+        return False
+    if following.concept.startswith("ORDER:") or following.concept in ("SHOULD", "DUTY", "NEG", "COND"):
+        return False
+    return is_noun(following.text.split()[-1]) and following.text not in ("you", "we", "i", "always", "try", "take")
+
+
 def _rank(toks: list[Token], previous_rank: int | None) -> tuple[list[Token], int | None]:
-    """The tokens without their order words, and the rank those words give."""
+    """The tokens without their order words, and the rank those words give; an ordinal that describes a noun
+    ("the third cell") stays a word."""
     rank: int | None = None
     kept: list[Token] = []
-    for tok in toks:
+    for i, tok in enumerate(toks):
         if not tok.concept.startswith("ORDER:"):
             kept.append(tok)
+            continue
+        if _describes(toks, i):
+            kept.append(Token(tok.text))
             continue
         value = tok.concept.split(":", 1)[1]
         if value == "LAST":
             rank = LAST
+        elif value == "REST":
+            rank = LAST if rank is None else rank  # "the seventh priority ..., where none of the above applies"
         elif value == "NEXT":
             if rank is None and previous_rank is not None and previous_rank < LAST:
                 rank = previous_rank + 1
@@ -304,13 +343,32 @@ def _rank(toks: list[Token], previous_rank: int | None) -> tuple[list[Token], in
     return kept, rank
 
 
+def _without_participle(toks: list[Token]) -> list[Token]:
+    """The tokens before a trailing participial phrase, which says what the clause brings about, not what to do
+    ("..., compelling the opponent to block", "..., thereby closing the diagonal", "..., the corners ranking next")."""
+    for i, tok in enumerate(toks):
+        if tok.text != "," or i < 3 or any(t.concept in ("COND", "UNLESS", "SHOULD", "WILL", "DUTY") for t in toks[i:]):
+            continue   # a later modal is the sentence's own verb ("Any player ..., or standing ..., may ...")
+        for j in range(i + 1, min(i + 4, len(toks))):
+            word = toks[j]
+            if word.text in ("thereby", "thus", "hence") or not word.concept and len(word.text) > 5 and \
+                    word.text.endswith("ing") and word.text not in ("nothing", "something", "anything", "everything"):
+                return toks[:i]
+            if word.concept and word.concept not in _ACTOR_LIKE:
+                break
+    return toks
+
+
+_ACTOR_LIKE = ("OPP", "THEY", "SELF", "PLAYER", "MARK_X", "MARK_O", "CORNER", "CENTRE", "EDGE")
+
+
 def clause(text: str, sentence: int, lexicon: tuple[tuple[str, str], ...], previous_rank: int | None,
            concepts: Concepts | None = None) -> Clause | None:
     toks = tokens(text, lexicon, concepts)
     cut = next((i for i, tok in enumerate(toks) if tok.concept == "REASON"), None)
     if cut == 0:
         return None  # a reason or an example on its own
-    toks = toks[:cut]
+    toks = _without_participle(toks[:cut])
     conceded = next((i for i, tok in enumerate(toks) if tok.concept == "CONCESSION"), None)
     if conceded == 0 and any(t.text == "," for t in toks):
         toks = _until_comma(toks)[1]   # "Even though X, do Y": X sets no condition on Y
@@ -351,11 +409,12 @@ def _parts(sentence: str) -> list[tuple[str, str]]:
         if i % 2:
             separator = piece.strip() or ","
             continue
-        part = re.sub(r"^(?:but|so|yet|and then|and so|or else|whereas|while|and)\s+", "", piece.strip(),
+        part = re.sub(r"^(?:but|so|yet|and then|and so|or else|whereas|while|and|after which|whereupon|at which point)\s+", "", piece.strip(),
                       flags=re.IGNORECASE)
         if not part:
             continue
-        if out and re.match(r"^(?:if|when|whenever|once|unless)\b", out[-1][1], re.IGNORECASE) and "," not in out[-1][1]:
+        if out and re.match(r"^(?:if|when|whenever|once|unless|where)\b", out[-1][1], re.IGNORECASE) and \
+                "," not in out[-1][1]:
             out[-1] = (out[-1][0], f"{out[-1][1]}, {part}")
         else:
             out.append((separator, part))

@@ -72,6 +72,12 @@ def base_forms(word: str) -> frozenset[str]:
     return frozenset({word, *(form for pos in "nvar" for form in wn._morphy(word, pos))})
 
 
+@functools.lru_cache(maxsize=65536)
+def is_noun(word: str) -> bool:
+    """Whether WordNet knows the word, in any inflection, as a noun ("cell", "boxes"; not "and", "quickly")."""
+    return word[:1].isalpha() and bool(wordnet()._morphy(word, "n"))
+
+
 def seed_words(seed: str) -> list[str]:
     """The words a seed stands for: a sense's synonyms ("stop.v.03" -> stop, halt, block, kibosh) or the seed
     itself; phrases with spaces."""
