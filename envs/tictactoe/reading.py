@@ -19,14 +19,16 @@ from dataclasses import dataclass
 from uri_core.sim.reader import Clause, Statement, Token
 from uri_core.sim.rules import LAST
 
-_CELL = r"(?:cell|square|space|spot|box|field|position|point)s?"
+_CELL = r"(?:box(?:es)?|(?:cell|square|space|spot|box|field|position|point)s?)"
 _NUM = {0: "zero|nothing|no points?", 1: "one|a point|a single point", 2: "two", 3: "three", 4: "four",
         5: "five", 10: "ten"}
 
 
 def _values() -> list[tuple[str, str]]:
     """Reward values: signed numbers, number words, points, penalties ("-2", "plus two", "a penalty of 1")."""
-    verbs = r"(?:scores?|earns?|gets?|gains?|receives?|is worth|are worth|worth|yields?|gives?|is given|counts? as)"
+    verbs = (r"(?:scores?|earns?|gets?|gains?|receives?|is worth|are worth|worth|yields?|gives?|is given|counts? as"
+             r"|(?:is |are )?(?:valued|rated|scored|marked|assessed) (?:at|as)|incurs?|carr(?:y|ies)|attracts?"
+             r"|(?:is |are )?(?:assigned|awarded|given))")
     out = [(rf"{verbs} (?:0|zero|nothing|no points?)|0 points|no points|no reward|(?:a )?(?:reward|score|value) of 0",
             "VALUE:0")]
     for n, word in _NUM.items():
@@ -36,7 +38,8 @@ def _values() -> list[tuple[str, str]]:
                rf"(?:lose|loses|losing|costs?|deduct(?:s|ed)?) (?:{word}|{n}) points?"]
         pos = [rf"\+ ?{n}", rf"plus (?:{word})", rf"(?:{word}|{n}) (?:points?|reward)",
                rf"a (?:reward|bonus|score|value) of \+?(?:{n}|{word})",
-               rf"{verbs} (?:{n}|{word})(?! in (?:a|one)\b| of (?:your|their|his|her|the|a)\b| marks?\b)"]
+               rf"{verbs} (?:{n}|{word})(?! in (?:a|one)\b| of (?:your|their|his|her|the|a)\b| marks?\b)"
+               if n != 1 else rf"{verbs} (?:1|a point|one point|a single point)\b"]   # "get one" is a pronoun
         out.append(("|".join(neg), f"VALUE:-{n}"))
         out.append(("|".join(pos), f"VALUE:{n}"))
     return out
@@ -75,6 +78,9 @@ LEXICON: tuple[tuple[str, str], ...] = (
      rf"|the heart of the board", "CENTRE"),
     (rf"(?:the )?corners?(?: {_CELL})?", "CORNER"),
     (r"(?:cell|square|position) [0-35-8]", "CELL_NUMBER"),
+    (rf"(?:an? |the |any )?(?:occupied|taken|filled|used|marked|full) {_CELL}|(?:an? |the )?{_CELL} (?:that|which) (?:is|are|has been)"
+     rf" (?:already )?(?:taken|occupied|filled|used|marked)|(?:an? |the )?{_CELL} (?:that|which) (?:already )?(?:has|have|holds?)"
+     rf" (?:a|an|any) (?:mark|symbol|piece)(?: in it)?", "TAKEN_CELL"),
     (rf"any (?:empty |free |open |other |remaining )?{_CELL}|anywhere(?: else)?|somewhere(?: else)?|elsewhere"
      rf"|any move|wherever (?:they|he|she|you) (?:like|likes|please|pleases)", "ANY_CELL"),
     (rf"(?:the )?(?:crossing|intersecting|intersection) {_CELL}|{_CELL} (?:at|in) which two (?:of (?:your|their|his|her|the"
@@ -102,7 +108,7 @@ LEXICON: tuple[tuple[str, str], ...] = (
      r"|losing(?: the game)?|defeat|throws? (?:away )?the game|hands? the game|force a win|forces? a win", "LOSS"),
     (r"draws?|drawn|a tie|tied|stalemate|cat's game|no winner|nobody wins|neither player wins|nobody has won", "DRAW"),
     (rf"(?:the )?(?:board|grid) is full|(?:a )?full (?:board|grid)|(?:all|every one of the|all of the) (?:nine |9 )?"
-     rf"{_CELL} (?:are |is )?(?:filled|taken|occupied|full|used)|no empty {_CELL}(?: (?:left|remain|remaining))?"
+     rf"{_CELL} (?:are |is |get |gets |become |have been )?(?:filled|taken|occupied|full|used)|no empty {_CELL}(?: (?:left|remain|remaining))?"
      rf"|(?:the )?(?:board|grid) (?:fills up|is filled)|fills the board|no (?:more )?{_CELL} (?:are )?left", "FULL"),
     (r"(?:an |the |a )?(?:empty|blank|fresh|clear) (?:board|grid)|(?:the |your |a |an )?(?:first|opening) (?:move|turn)"
      r"|(?:the )?(?:board|grid) is (?:still )?(?:empty|blank|clear)|no marks? (?:are |is )?on the (?:board|grid)"
@@ -119,12 +125,17 @@ LEXICON: tuple[tuple[str, str], ...] = (
     (r"set(?:s|ting)? up|threaten(?:s|ed|ing)? to", "CREATE"),
     (r"open(?:s|ed|ing)? up", "LEAVE"),
     (r"is in|are in|sits? in|already (?:has|holds|took)", "HOLD"),
-    (r"(?:is|are|remains?|stays?|still) (?:empty|free|open|available|vacant|unoccupied|untaken|unclaimed)"
+    (r"(?:that |which )?(?:nobody|no one|no player) has (?:yet )?(?:used|taken|marked|played in|claimed|filled)(?: yet)?"
+     r"|(?:is|are|remains?|stays?|still) (?:empty|free|open|available|vacant|unoccupied|untaken|unclaimed)"
      r"|empty|free|vacant|unoccupied|untaken|available", "IS_EMPTY"),
     (r"(?:is|are|has been|have been) (?:already )?(?:taken|occupied|filled|gone|used|blocked)|already (?:taken|occupied)"
      r"|no longer (?:free|empty|available)", "IS_TAKEN"),
-    (r"is over|game over|finish(?:es|ed)? the game|stops? the game", "END"),
-    (r"take turns|taking turns|in turn|turn passes|moves? first|goes? first|plays? first|starts?", "TURNS"),
+    (r"is over|game over|finish(?:es|ed)? the game|stops? the game|(?:ends?|concludes?|terminates?) the game"
+     r"|(?:the )?game (?:stops|ends|finishes|concludes|terminates|is finished|is done)", "END"),
+    (r"take turns|taking turns|in turn|turn passes|moves? first|goes? first|plays? first|starts?"
+     r"|(?:the )?turn (?:then )?(?:passes|transfers|goes|moves|switches|changes) (?:over )?to|(?:has|have|gets?|takes?)"
+     r" (?:a|their|his|her|your|the next) (?:go|turn)|it(?: is|'s) (?:[\w']+ ){0,3}(?:go|turn)(?! to)"
+     r"|swap(?:s|ping)? (?:turns|over)|keep swapping", "TURNS"),
     (r"count on|reckon with", "REPLY"),
     (r"respond(?:s|ed|ing)? to", "ANSWER"),
     (r"neutral|quiet|ordinary|normal|any other|every other|all other|other moves?|everything else|anything else",
@@ -143,7 +154,7 @@ CONCEPTS: dict[str, tuple[str, ...]] = {
     "COMPLETE": ("complete.v.01", "fill", "fill in", "fill up"),
     "BLOCK": ("block", "stop.v.03", "deny", "prevent", "thwart", "foil", "parry", "neutralise", "neutralize", "spoil",
               "refute", "plug"),
-    "TAKE": ("take", "choose.v.01", "play", "place", "put", "occupy", "claim", "grab", "seize", "pick", "secure",
+    "TAKE": ("take", "choose.v.01", "play", "place", "placement", "put", "write", "put down", "occupy", "claim", "grab", "seize", "pick", "secure",
              "prefer", "favour", "favor", "capture", "go for", "go in", "go into", "go to", "go after", "move in",
              "move into", "move to", "look for", "check for", "aim for", "hunt for", "search for"),
     "CREATE": ("make.v.03", "build", "form", "engineer", "arrange", "prepare", "generate", "produce", "threaten", "get",
@@ -157,7 +168,7 @@ CONCEPTS: dict[str, tuple[str, ...]] = {
     "REWARD": ("reward", "score", "point", "earn", "worth", "penalty", "penalise", "penalize", "punish", "cost", "value"),
 }
 
-_TARGETS = ("CENTRE", "CORNER", "EDGE", "OPPOSITE_CORNER", "CELL_NUMBER", "ANY_CELL", "CROSSING", "THAT_CELL",
+_TARGETS = ("CENTRE", "CORNER", "EDGE", "OPPOSITE_CORNER", "CELL_NUMBER", "TAKEN_CELL", "ANY_CELL", "CROSSING", "THAT_CELL",
             "FORK", "THREAT", "LINE3", "LINE", "WIN", "LOSS")
 _VERBS = ("TAKE", "BLOCK", "CREATE", "COMPLETE", "LEAVE", "ANSWER")
 _ACTORS = ("OPP", "NOVICE", "THEY", "SELF", "MARK_X", "MARK_O", "PLAYER")
@@ -167,7 +178,7 @@ _LIST_WORDS = {"or", "and", "a", "an", "the", "any", "empty", "free", "open", "e
 _LEAD_WORDS = {"always", "also", "just", "simply", "only", "please", "then", "now", "again", "still", "instead",
                "immediately", "first", "quickly", "rather", "ever", "and", "keep", "continue", "carry", "on", "go",
                "by", "all", "means", "either"}
-_PRONOUNS = {"it", "that", "this", "which"}
+_PRONOUNS = {"it", "that", "this", "which", "such"}
 _CELL_GROUPS = {"CENTRE": "[CENTRE]", "CORNER": "CORNERS", "EDGE": "EDGES"}
 
 
@@ -316,6 +327,25 @@ def _does_what_it_says(clause: Clause) -> bool:
                                                          for t in main) and bool(phrases(clause.condition))
 
 
+_FORBIDS = ("may not", "must not", "shall not", "should not")
+
+
+def _prohibition(main: list[Token]) -> bool:
+    """"You may not pick ...", "you cannot play in a box that is taken", "an occupied cell may not be selected":
+    a modal that forbids, with the player or (passive) the target as its subject."""
+    words = [t for t in main if t.text not in ("a", "an", "the", "any", "be", "ever", "simply", "also")]
+    if len(words) < 3 or words[2].concept not in _VERBS:
+        return False
+    forbids = words[1].concept == "NEG" and words[1].text in _FORBIDS or \
+        words[1].concept == "CANNOT" and any(t.concept == "TAKEN_CELL" for t in words)
+    return forbids and (words[0].concept in ("SELF", "PLAYER") or words[0].concept in _TARGETS)
+
+
+def _passive_prohibition(main: list[Token]) -> bool:
+    words = [t for t in main if t.text not in ("a", "an", "the", "any", "be", "ever", "simply", "also")]
+    return _prohibition(main) and words[0].concept in _TARGETS
+
+
 def _instruction(main: list[Token]) -> bool:
     """Whether a clause tells the player what to do: an imperative ("take", "never block", "avoid the corners"),
     a modal with the player as subject ("you should take", "X can take"), a passive one ("an edge should be
@@ -328,6 +358,8 @@ def _instruction(main: list[Token]) -> bool:
     rest = [t for t in main if t.concept not in ("SHOULD", "WHENEVER", "CANNOT") and t.text not in _LEAD_WORDS]
     if rest and rest[0].concept == "NEG":
         return any(t.concept in _TARGETS or t.concept in _VERBS for t in rest)
+    if _prohibition(main):
+        return True
     if rest and rest[0].concept in _VERBS:
         # an imperative is the verb's base form: "blocking only reacts" and "takes" are not orders
         return not re.search(r"^\w+(?:ing|s|ed)\b", rest[0].text) or rest[0].text.startswith(("pass", "press"))
@@ -372,6 +404,8 @@ class TicTacToeGrammar:
             return f"[opposite(c) for c in CORNERS if {board}[c] == {other} and {board}[opposite(c)] == EMPTY]"
         if p.target == "ANY_CELL":
             return f"empty_cells({board})"
+        if p.target == "TAKEN_CELL":
+            return f"[c for c in range(9) if {board}[c] != EMPTY]"
         if p.target == "THAT_CELL" and context:
             who = context  # "put your mark there": the cell is the threat's or fork's, not the mark's owner's
         if p.target in ("THAT_CELL", "CROSSING") and context_kind:
@@ -534,7 +568,7 @@ class TicTacToeGrammar:
         if subject in ("MARK_X", "MARK_O"):
             mark = "X" if subject == "MARK_X" else "O"
             guard = f"player == {mark}" if guard == "True" else f"player == {mark} and {guard}"
-        flip = clause.has("NEG_AFTER")   # "... is a mistake"
+        flip = clause.has("NEG_AFTER") or _passive_prohibition(main)   # "... is a mistake", "X may not be played"
         out, preferred = [], ""
         for p in found:
             avoid = p.negated != flip
@@ -566,8 +600,18 @@ class TicTacToeGrammar:
         head = ["after = place(board, action, player)"]
         out: list[Statement] = []
         main_concepts = clause.concepts()
-        lines_win = ("LINE3" in concepts or "WIN" in main_concepts and "LINE" in main_concepts) and \
+        completes = "END" in main_concepts and "COMPLETE" in main_concepts and "LINE" in main_concepts
+        lines_win = ("LINE3" in concepts or "WIN" in main_concepts and "LINE" in main_concepts or completes) and \
             not clause.has("CAUTION") and not any(c in ("NEG", "CANNOT") for c in clause.concepts("condition"))
+        if not lines_win and "FULL" not in concepts and ("END" in concepts or "DRAW" in concepts) and \
+                not any(c in _TARGETS or c in _VERBS for c in concepts) and subject not in ("other", "they") and \
+                any(t.text in ("this", "that", "then", "it", "so") for t in clause.words):
+            # "The game stops the moment someone does this.", "Then nobody wins.": the end of what the sentences
+            # before describe (three in a line, a full board)
+            before = {c for e in clause.earlier[-3:] for c in e.concepts("condition") + e.concepts()}
+            lines_win = "LINE3" in before and "END" in concepts
+            if "FULL" in before and "LINE3" not in before:
+                concepts = [*concepts, "FULL"]
         if lines_win and ("WIN" in concepts or "END" in concepts) and "THREAT" not in concepts and \
                 "DRAW" not in concepts and subject not in ("other", "they"):
             out.append(self._statement("dynamics", clause, "has_line(after, player)", ["return game_over(player)"],
@@ -601,7 +645,9 @@ class TicTacToeGrammar:
             return out
         if "TURNS" in concepts:
             return [self._statement("dynamics", clause, None, ["next_player = opponent(player)"], name="turns_alternate")]
-        if "MARK" in concepts and "TAKE" in concepts and "IS_EMPTY" in concepts and subject == "player":
+        places = "MARK" in concepts and "TAKE" in concepts and "IS_EMPTY" in concepts and subject in ("player", "me") \
+            and not any(c in _TARGETS and c not in ("ANY_CELL", "THAT_CELL") for c in concepts) and not clause.negated
+        if places:   # "On your turn you write your own mark in one empty box": what a move is
             return [self._statement("dynamics", clause, None, head, name="a_move_places_a_mark")]
         return []
 
@@ -614,28 +660,43 @@ class TicTacToeGrammar:
             return [Statement("reward", [f"PRIORITY = {LAST}", f"return {value}"], LAST, clause.sentence,
                               title=clause.text, name="reward_any_other_move")]
         subject, rest = words[:values[0]], words[values[-1] + 1:]
-        described = [t for t in subject if t.concept or t.text not in ("a", "an", "the", "such", "this", "that", "each",
-                                                                       "every", "and")]
-        if not described:                       # "Scores: +2 for a win"
+        described = [t for t in subject if t.concept not in ("", "REWARD") or t.text not in (
+            "a", "an", "the", "such", "this", "that", "each", "every", "and", "is", "are", "s", "at", "as")]
+        pronoun = any(t.text in _PRONOUNS for t in subject)
+        if not described and not pronoun:       # "Scores: +2 for a win"
             test = self._move_test(rest)
         elif all(t.concept == "THAT_CELL" or t.text in ("move", "one") for t in described) and \
                 clause.previous is not None:    # "..., and it scores -2": the move of the clause before
             test = self._move_test(clause.previous.words)
         else:
             test = self._move_test(subject)
-        before = clause.previous or (clause.earlier[-1] if clause.earlier else None)
-        if test is None and before is not None and any(t.text in _PRONOUNS for t in subject):
-            # "It scores +2.", "That's minus one.": the move the sentence before describes, if it singles one out
-            test = self._move_test(before.words)
-            if test == "action in empty_cells(board)":
+        if test is None and pronoun:
+            # "It scores +2.", "That's minus one.", "Such a move is valued at -2": the move the sentences before
+            # describe, the nearest that singles one out
+            earlier = [c for c in [*clause.earlier, clause.previous] if c is not None][-3:]
+            context = [t for c in earlier for t in c.words]
+            for before in reversed(earlier):
+                test = self._move_test(before.words, context)
+                if test not in (None, "action in empty_cells(board)"):
+                    break
+            else:
                 test = None
         if test is None:
             return []
         return [Statement("reward", [f"if {test}:", f"    return {value}"], clause.rank, clause.sentence,
                           title=clause.text, name=f"reward_{'minus_' if value < 0 else ''}{abs(value)}")]
 
-    def _move_test(self, tokens: list[Token]) -> str | None:
-        """What a move must be for a reward to apply, read from the words that describe it."""
+    def _move_test(self, tokens: list[Token], context: list[Token] = ()) -> str | None:
+        """What a move must be for a reward to apply, read from the words that describe it; `context`, the words of
+        the sentences before, says whose threat a move "somewhere else" ignores."""
+        elsewhere = any(t.concept == "ANY_CELL" and re.search(r"\belse(?:where)?\b", t.text) for t in tokens)
+        if elsewhere:   # "a novice who plays elsewhere", "puts a mark somewhere else": not where the threat is
+            owner, kind = self.context(tokens)
+            if not kind:
+                owner, kind = self.context(list(context))
+            if kind == "threat" and owner:
+                cells = f"winning_cells(board, {'player' if owner == 'me' else 'opponent(player)'})"
+                return f"{cells} and action not in {cells}"
         tokens = [t for t in tokens if t.concept != "THAT_CELL"]
         concepts = [t.concept for t in tokens]
         # a move that loses is what its clause is about; a verb with no target ("fills the box") says least

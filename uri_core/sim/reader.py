@@ -48,7 +48,7 @@ ENGLISH: tuple[tuple[str, str], ...] = (
      r" (?:is|are)", "EVAL_GOOD"),
     (r"take care|be careful|watch out|make certain|(?:check|examine|see|ask (?:yourself )?|consider|determine|look to see)"
      r" (?:whether|if)|check that", "CAUTION"),
-    (r"cannot|can not|could not|unable to|fails? to|failing to|failed to|failures? to|neglect(?:s|ing)? to|miss(?:es|ing)?"
+    (r"cannot|can not|could not|unable to|fails? to|failing to|failed to|failures? to|neglect(?:s|ing)? to|miss(?:es|ing|ed)?"
      r"|forget(?:s|ting)? to|omit(?:s|ting)? to", "CANNOT"),
     # conditions
     (r"if|when|whenever|once|as soon as|in case|provided(?: that)?|assuming|whereever|wherever|as long as"
@@ -311,7 +311,11 @@ def _describes(toks: list[Token], i: int) -> bool:
     if toks[i].text not in _ORDINALS:
         return False
     following = toks[i + 1] if i + 1 < len(toks) else None
-    if following is None or following.text in _RANKING_NOUNS or not following.text.isalpha():
+    if following is not None and following.text in _RANKING_NOUNS:
+        return False
+    if i > 1 and toks[i - 1].text == "the":
+        return True    # "... and the third is vacant": the ordinal stands for a noun said before
+    if following is None or not following.text.isalpha():
         return False
     if following.concept.startswith("ORDER:") or following.concept in ("SHOULD", "DUTY", "NEG", "COND"):
         return False
@@ -375,7 +379,8 @@ def clause(text: str, sentence: int, lexicon: tuple[tuple[str, str], ...], previ
     elif conceded:
         toks = toks[:conceded]         # "do it, even if X"
     leading: list[Token] = []
-    while toks and (toks[0].text == "," or toks[0].concept.startswith("ORDER:")):
+    while toks and (toks[0].text == "," or toks[0].concept.startswith("ORDER:") or
+                    toks[0].concept == "WHENEVER" and len(toks) > 1 and toks[1].text == ","):
         leading.append(toks[0])  # "Otherwise, if ...": the order word does not hide the condition
         toks = toks[1:]
     condition, main, unless = _split_condition(toks)
