@@ -136,6 +136,9 @@ LEXICON: tuple[tuple[str, str], ...] = (
      r"|(?:the )?turn (?:then )?(?:passes|transfers|goes|moves|switches|changes) (?:over )?to|(?:has|have|gets?|takes?)"
      r" (?:a|their|his|her|your|the next) (?:go|turn)|it(?: is|'s) (?:[\w']+ ){0,3}(?:go|turn)(?! to)"
      r"|swap(?:s|ping)? (?:turns|over)|keep swapping", "TURNS"),
+    (r"forfeits?|forfeited|by forfeit|(?:is|are) not (?:a |an )?(?:legal|valid|allowed)(?: move)?|illegal(?: move)?"
+     r"|(?:does|do) not (?:count as|constitute|make) (?:a |an )?(?:legal |valid )?move|not (?:a )?(?:legal |valid )?move at all",
+     "FORFEIT"),
     (r"count on|reckon with", "REPLY"),
     (r"respond(?:s|ed|ing)? to", "ANSWER"),
     (r"neutral|quiet|ordinary|normal|any other|every other|all other|other moves?|everything else|anything else",
@@ -643,6 +646,13 @@ class TicTacToeGrammar:
                 out.append(self._statement("dynamics", clause, guard, body, head,
                                            name="reply_" + _name(p, p.negated or clause.negated)))
             return out
+        if "FORFEIT" in concepts:
+            # "a move into an occupied cell is not a move at all; ... it counts as a forfeit": the one who tries
+            # loses; the occupied cell may be named in the sentences before ("If you try, it does not count")
+            said = [t.concept for c in [*clause.earlier[-2:], clause] for t in c.words]
+            if "TAKEN_CELL" in said or "IS_TAKEN" in said:
+                return [self._statement("dynamics", clause, "board[action] != EMPTY",
+                                        ["return game_over(opponent(player))"], name="occupied_cell_forfeits")]
         if "TURNS" in concepts:
             return [self._statement("dynamics", clause, None, ["next_player = opponent(player)"], name="turns_alternate")]
         places = "MARK" in concepts and "TAKE" in concepts and "IS_EMPTY" in concepts and subject in ("player", "me") \

@@ -355,14 +355,18 @@ def _without_participle(toks: list[Token]) -> list[Token]:
             continue   # a later modal is the sentence's own verb ("Any player ..., or standing ..., may ...")
         for j in range(i + 1, min(i + 4, len(toks))):
             word = toks[j]
-            if word.text in ("thereby", "thus", "hence") or not word.concept and len(word.text) > 5 and \
-                    word.text.endswith("ing") and word.text not in ("nothing", "something", "anything", "everything"):
+            participle = not word.concept and len(word.text) > 5 and word.text.endswith("ing") and \
+                word.text not in ("nothing", "something", "anything", "everything")
+            # a consequence ("thereby ...", "compelling ..."), or a participle with its own subject ("the corners
+            # ranking next"); a bare participle may be the order itself ("..., committing more players forward")
+            if word.text in _CONSEQUENCE or participle and j > i + 1:
                 return toks[:i]
             if word.concept and word.concept not in _ACTOR_LIKE:
                 break
     return toks
 
 
+_CONSEQUENCE = frozenset("thereby thus hence compelling forcing obliging causing whereby".split())
 _ACTOR_LIKE = ("OPP", "THEY", "SELF", "PLAYER", "MARK_X", "MARK_O", "CORNER", "CENTRE", "EDGE")
 
 
