@@ -79,6 +79,83 @@ CASES = [
      ["if sprinting(obs):", "return action_release_sprint"]),
     ("football-plain", "", "Don't pass into a crowd of opponents.", "policy", None, ["avoid(action_short_pass)"]),
     ("football-plain", "", "Scoring is the best thing you can do.", "reward", None, ["if scored(obs, nxt):", "return 2"]),
+    # a leading "where" is a condition of the player's rule, not an opponent's reply
+    ("tictactoe-manual", "", "Where the opponent already holds the centre, the player shall instead take a corner, which "
+     "belongs to three lines and allows the occupant of the centre the fewest opportunities to fork.", "policy", None,
+     ["if any(board[c] == opponent(player) for c in [CENTRE]):", "[c for c in CORNERS if board[c] == EMPTY]"]),
+    ("tictactoe-manual", "", "Where X occupies the centre and O has taken a corner, X may take the corner diagonally "
+     "opposite O's, after which the outcome ordinarily turns on which participant first discovers the available forks.",
+     "policy", None, ["player == X", "any(board[c] == O for c in CORNERS)", OPPOSITE]),
+    ("tictactoe-manual", "", "Where the opponent would be able to fork on the following move, the player shall either "
+     "occupy the intersecting cell or construct a two-in-a-row of his or her own, compelling the opponent to block rather "
+     "than fork.", "policy", None, [f"if [c for c in empty_cells(board) if {THEIR_FORK}]:",
+                                    "winning_cells(place(board, c, player), player)"]),
+    # "if so ... that cell": the cell of the threat the clause before checks for, the opponent's
+    ("tictactoe-manual", "", "Where no immediate win exists, the player shall examine whether the opponent holds two "
+     "cells of a line whose third cell is vacant, and if so shall occupy that cell without delay, failing which the "
+     "opponent wins on the next move.", "policy", None, [f"cells = {THEIR_WIN}"]),
+    # failing to block is an error: block
+    ("tictactoe-manual", "", "Failure to block is the error most frequently committed by novices.", "policy", None,
+     [f"cells = {THEIR_WIN}"]),
+    # "where none of the foregoing applies" keeps the stated rank
+    ("tictactoe-manual", "", "The seventh priority is to take any vacant corner where none of the foregoing applies, "
+     "the corners ranking next in value after the centre.", "policy", 7, ["[c for c in CORNERS if board[c] == EMPTY]"]),
+    # scores: "valued at", "incurs", "such a move" referring back, "elsewhere" ignoring the threat
+    ("tictactoe-manual", "A move may prove losing although no line is yet under threat, for instance where it leaves "
+     "the opponent a cell at which two of the opponent's lines intersect.", "Such a move is valued at -2 all the same.",
+     "reward", None, ["has_line(next_board, opponent(player))", "return -2"]),
+    ("tictactoe-manual", "", "A neutral move, which neither wins, nor blocks, nor concedes any advantage, is valued at 0.",
+     "reward", LAST, ["return 0"]),
+    ("tictactoe-manual", "", "Where the opponent holds two cells of a line and the third is vacant, a novice who plays "
+     "elsewhere incurs -1 and will in most cases lose on the next move.", "reward", None,
+     [f"if {THEIR_WIN} and action not in {THEIR_WIN}:", "return -1"]),
+    ("tictactoe-plain", "The other player has two marks in a line, and the last box is free. The new player puts a mark "
+     "somewhere else.", "That miss scores -1.", "reward", None, [f"if {THEIR_WIN} and action not in {THEIR_WIN}:",
+                                                                "return -1"]),
+    ("tictactoe-coach", "The mistake I see most from new players? The missed block.", "That's minus one, and most of "
+     "the time you lose on the very next move.", "reward", None, [f"action not in {THEIR_WIN}", "return -1"]),
+    # rules of play: occupied cells, what a move is, turns, how the game ends
+    ("tictactoe-manual", "", "An occupied cell may not be selected on any later turn, and a mark, once placed, remains "
+     "in its cell until the game concludes.", "policy", None, ["avoid([c for c in range(9) if board[c] != EMPTY])"]),
+    ("tictactoe-plain", "", "You may not pick a box that already has a mark in it.", "policy", None,
+     ["avoid([c for c in range(9) if board[c] != EMPTY])"]),
+    ("tictactoe-manual", "", "An attempt to place a mark in an occupied cell does not constitute a move; in computer "
+     "play it is treated as a forfeit.", "dynamics", None, ["if board[action] != EMPTY:", "game_over(opponent(player))"]),
+    ("tictactoe-plain", "You cannot play in a box that is taken.", "If you try, it does not count as a move.", "dynamics",
+     None, ["if board[action] != EMPTY:", "game_over(opponent(player))"]),
+    ("tictactoe-plain", "", "On your turn you write your own mark in one empty box.", "dynamics", None,
+     ["after = place(board, action, player)"]),
+    ("tictactoe-plain", "", "Then it is the other player's go.", "dynamics", None, ["next_player = opponent(player)"]),
+    ("tictactoe-coach", "", "That's the whole of a turn, really: one blank square picks up the mover's symbol, and then "
+     "it's your rival's go.", "dynamics", None, ["next_player = opponent(player)"]),
+    ("tictactoe-plain", "You win when three of your marks make a line. The line can go across, up and down, or from "
+     "corner to corner.", "The game stops the moment someone does this.", "dynamics", None,
+     ["if has_line(after, player):", "return game_over(player)"]),
+    ("tictactoe-plain", "Sometimes all nine boxes get filled and nobody has a line.", "Then nobody wins.", "dynamics",
+     None, ["not empty_cells(after)", "return game_over(None)"]),
+    ("tictactoe-manual", "", "Victory belongs to the first participant to establish three of his or her own marks along "
+     "a single line, and the placement completing that line terminates the game immediately.", "dynamics", None,
+     ["if has_line(after, player):", "return game_over(player)"]),
+    ("tictactoe-coach", "", "Every time, before you put pencil to paper, look for your own win.", "policy", None,
+     [f"cells = {MY_WIN}"]),
+    # a bare participle after the comma is the order itself
+    ("football-manual", "", "When trailing late in the match, the side shall accept greater risk, committing more players "
+     "forward, shooting from longer range and playing balls into the box at an earlier stage.", "policy", None,
+     ["minute(obs) >= 75", "return action_shot"]),
+]
+
+
+# (paraphrase, sentence, kind, what no statement of that kind may contain): readings the reader used to give wrongly
+WRONG = [
+    ("tictactoe-manual", "Failure to block is the error most frequently committed by novices.", "policy",
+     f"avoid({THEIR_WIN})"),
+    ("tictactoe-manual", "Where the opponent already holds the centre, the player shall instead take a corner, which "
+     "belongs to three lines and allows the occupant of the centre the fewest opportunities to fork.", "dynamics", ""),
+    ("tictactoe-manual", "The seventh priority is to take any vacant corner where none of the foregoing applies, the "
+     "corners ranking next in value after the centre.", "policy", "[CENTRE]"),
+    ("tictactoe-manual", "Where X occupies the centre and O has taken a corner, X may take the corner diagonally "
+     "opposite O's, after which the outcome ordinarily turns on which participant first discovers the available forks.",
+     "policy", "[c for c in CORNERS if board[c] == EMPTY]"),
 ]
 
 
@@ -107,6 +184,32 @@ def test_a_blind_paraphrase_sentence_yields_what_it_means(paraphrase, before, se
     assert matching, f"no {kind} statement of {sentence or before!r} holds {code}: {[s.lines for s in mine]}"
     if rank is not None:
         assert any(s.rank == rank for s in matching), [s.rank for s in matching]
+
+
+@pytest.mark.parametrize(("paraphrase", "sentence", "kind", "never"), WRONG, ids=[f"{c[0]}:{c[1][:40]}" for c in WRONG])
+def test_a_blind_paraphrase_sentence_does_not_yield_its_misreading(paraphrase, sentence, kind, never):
+    assert _flat(sentence) in _flat(_book(paraphrase).read_text(encoding="utf-8"))
+    reading = reader.read(sentence, GRAMMARS[paraphrase.split("-")[0]])
+    assert reading.statements, f"{sentence!r} gave nothing"
+    wrong = [s.lines for s in reading.of(kind) if never in "\n".join(s.lines)]
+    assert not wrong, f"{sentence!r} gave {kind} statements holding {never!r}: {wrong}"
+
+
+def test_an_ordinal_before_a_noun_describes_it_and_ranks_nothing():
+    grammar = GRAMMARS["tictactoe"]
+    lex = tuple(grammar.lexicon) + reader.ENGLISH
+    concepts = reader.grammar_concepts(grammar)
+    assert reader.clauses("If the third cell is empty, take it.", lex, concepts)[0].rank is None
+    assert reader.clauses("The first player to get three in a row wins.", lex, concepts)[0].rank is None
+    assert reader.clauses("Third, take the centre.", lex, concepts)[0].rank == 3
+    assert reader.clauses("Your second priority is to block.", lex, concepts)[0].rank == 2
+    assert reader.clauses("Take an edge last.", lex, concepts)[0].rank == LAST
+
+
+def test_should_inverted_before_its_subject_is_a_condition():
+    grammar = GRAMMARS["tictactoe"]
+    statements = reader.read("Should the opponent hold the centre, take a corner.", grammar).of("policy")
+    assert statements and "if any(board[c] == opponent(player) for c in [CENTRE]):" in statements[0].lines
 
 
 def test_a_contrary_sentence_reads_as_its_contrary():
