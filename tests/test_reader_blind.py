@@ -269,3 +269,15 @@ def test_every_label_quotes_its_paraphrase(game):
         book = _flat((folder / labels.name.replace(".labels.txt", ".md")).read_text(encoding="utf-8"))
         missing = [ln for ln in load_labels(labels) if _flat(ln) not in book]
         assert not missing, f"{labels.name}: {missing[:3]}"
+
+
+def test_a_sentence_that_a_statement_refers_back_to_is_read():
+    """"Do you have two in a line with the third box empty? Fill that box.": the question is the order's condition,
+    so it is read; a sentence nothing refers back to is not."""
+    text = ("Before each move, check for your own win. Do you have two in a line with the third box empty? "
+            "Fill that box. You win.")
+    assert _flat(text) in _flat(_book("tictactoe-plain").read_text(encoding="utf-8"))
+    reading = reader.read(text, GRAMMARS["tictactoe"])
+    fill = [s for s in reading.of("policy") if s.sentence == 2]
+    assert fill and f"cells = {MY_WIN}" in fill[0].lines and fill[0].drawn_from == [1]
+    assert 1 in reading.read and 3 not in reading.read

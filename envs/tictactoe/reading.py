@@ -471,6 +471,9 @@ class TicTacToeGrammar:
         if not target:
             # "when they can", "every move", "it is your turn": no condition at all
             trivial = {"WHENEVER", "SELF", "TAKE", "SHOULD", "WILL", "PLAYER", "OPP", "THEY", "NOVICE", "CAREFUL"}
+            marks = [c for c in concepts if c in ("MARK_X", "MARK_O")]
+            if len(marks) == 1 and concepts[0] == "SELF" and set(concepts) <= trivial | set(marks) and not negated:
+                return f"{me} == {'X' if marks[0] == 'MARK_X' else 'O'}"   # "if you are X": the mover's mark
             return "True" if set(concepts) <= trivial else None
         if who == me and any(v in ("BLOCK", "TAKE", "ANSWER", "LEAVE") for v in verbs):
             return None  # "when you block a fork": the learner's own action, not a state of the board
@@ -558,6 +561,7 @@ class TicTacToeGrammar:
                 return []
             guard = "True"  # a ranked rule whose condition cannot be read applies in its rank's turn
         owner, kind = self.context(tokens)
+        drawn: list[int] = []
         if not kind and any(p.target == "THAT_CELL" for p in found) and not clause.has("NEG", "CANNOT"):
             # "Do you have two in a line with the third box empty? Fill that box.": the cell of the sentence before
             for before in reversed(clause.earlier[-2:]):
@@ -566,6 +570,7 @@ class TicTacToeGrammar:
                 if not kind:
                     owner, kind = self.context(before.words)
                 if kind:
+                    drawn = [before.sentence]
                     break
         context = {"other": "opponent(player)", "me": "player"}.get(owner, "")
         if subject in ("MARK_X", "MARK_O"):
@@ -594,6 +599,8 @@ class TicTacToeGrammar:
                 out.append(self._statement("policy", clause, aside_guard, [f"avoid({cells})"], name=_name(p, True)))
         if clause.relative == "after":
             out.reverse()
+        for statement in out:
+            statement.drawn_from = drawn
         return out
 
     def _dynamics(self, clause: Clause) -> list[Statement]:
@@ -602,6 +609,7 @@ class TicTacToeGrammar:
         subject = _subject(clause.main)
         head = ["after = place(board, action, player)"]
         out: list[Statement] = []
+        drawn: list[int] = []
         main_concepts = clause.concepts()
         completes = "END" in main_concepts and "COMPLETE" in main_concepts and "LINE" in main_concepts
         lines_win = ("LINE3" in concepts or "WIN" in main_concepts and "LINE" in main_concepts or completes) and \
@@ -611,10 +619,13 @@ class TicTacToeGrammar:
                 any(t.text in ("this", "that", "then", "it", "so") for t in clause.words):
             # "The game stops the moment someone does this.", "Then nobody wins.": the end of what the sentences
             # before describe (three in a line, a full board)
-            before = {c for e in clause.earlier[-3:] for c in e.concepts("condition") + e.concepts()}
+            said = {e.sentence: set(e.concepts("condition") + e.concepts()) for e in clause.earlier[-3:]}
+            before = set().union(*said.values()) if said else set()
             lines_win = "LINE3" in before and "END" in concepts
             if "FULL" in before and "LINE3" not in before:
                 concepts = [*concepts, "FULL"]
+            drawn = [n for n, found in said.items() if "LINE3" in found and lines_win or "FULL" in found and
+                     "FULL" in concepts]
         if lines_win and ("WIN" in concepts or "END" in concepts) and "THREAT" not in concepts and \
                 "DRAW" not in concepts and subject not in ("other", "they"):
             out.append(self._statement("dynamics", clause, "has_line(after, player)", ["return game_over(player)"],
@@ -623,6 +634,8 @@ class TicTacToeGrammar:
             out.append(self._statement("dynamics", clause, "not empty_cells(after) and not has_line(after, player)",
                                        ["return game_over(None)"], head, name="full_board_draws"))
         if out:
+            for statement in out:
+                statement.drawn_from = drawn
             return out
         main = clause.main
         cut = next((i for i, t in enumerate(main) if t.concept in ("COND", "UNLESS")), None)
@@ -649,10 +662,13 @@ class TicTacToeGrammar:
         if "FORFEIT" in concepts:
             # "a move into an occupied cell is not a move at all; ... it counts as a forfeit": the one who tries
             # loses; the occupied cell may be named in the sentences before ("If you try, it does not count")
-            said = [t.concept for c in [*clause.earlier[-2:], clause] for t in c.words]
-            if "TAKEN_CELL" in said or "IS_TAKEN" in said:
-                return [self._statement("dynamics", clause, "board[action] != EMPTY",
-                                        ["return game_over(opponent(player))"], name="occupied_cell_forfeits")]
+            drawn = sorted({c.sentence for c in [*clause.earlier[-2:], clause]
+                            if any(t.concept in ("TAKEN_CELL", "IS_TAKEN") for t in c.words)})
+            if drawn:
+                statement = self._statement("dynamics", clause, "board[action] != EMPTY",
+                                            ["return game_over(opponent(player))"], name="occupied_cell_forfeits")
+                statement.drawn_from = [n for n in drawn if n != clause.sentence]
+                return [statement]
         if "TURNS" in concepts:
             return [self._statement("dynamics", clause, None, ["next_player = opponent(player)"], name="turns_alternate")]
         places = "MARK" in concepts and "TAKE" in concepts and "IS_EMPTY" in concepts and subject in ("player", "me") \
@@ -673,6 +689,7 @@ class TicTacToeGrammar:
         described = [t for t in subject if t.concept not in ("", "REWARD") or t.text not in (
             "a", "an", "the", "such", "this", "that", "each", "every", "and", "is", "are", "s", "at", "as")]
         pronoun = any(t.text in _PRONOUNS for t in subject)
+        drawn: list[int] = []
         if not described and not pronoun:       # "Scores: +2 for a win"
             test = self._move_test(rest)
         elif all(t.concept == "THAT_CELL" or t.text in ("move", "one") for t in described) and \
@@ -688,13 +705,15 @@ class TicTacToeGrammar:
             for before in reversed(earlier):
                 test = self._move_test(before.words, context)
                 if test not in (None, "action in empty_cells(board)"):
+                    drawn = [before.sentence]
                     break
             else:
                 test = None
         if test is None:
             return []
         return [Statement("reward", [f"if {test}:", f"    return {value}"], clause.rank, clause.sentence,
-                          title=clause.text, name=f"reward_{'minus_' if value < 0 else ''}{abs(value)}")]
+                          title=clause.text, name=f"reward_{'minus_' if value < 0 else ''}{abs(value)}",
+                          drawn_from=[n for n in drawn if n != clause.sentence])]
 
     def _move_test(self, tokens: list[Token], context: list[Token] = ()) -> str | None:
         """What a move must be for a reward to apply, read from the words that describe it; `context`, the words of

@@ -154,6 +154,7 @@ class Statement:
     title: str = ""
     paragraph: int = 0
     name: str = ""                  # the rule's function name; the title's words when empty
+    drawn_from: list[int] = field(default_factory=list)  # earlier sentences it refers back to ("Fill that box.")
 
 
 class Grammar(Protocol):
@@ -491,6 +492,7 @@ def read(text: str, grammar: Grammar) -> Reading:
             statement.paragraph = c.paragraph
         if got:
             read_ids.add(c.sentence)
+            read_ids.update(n for st in got for n in st.drawn_from)  # a sentence a statement refers back to is read
             found += got
     return Reading(found, sentences(text), read_ids)
 
