@@ -114,6 +114,16 @@ CASES = [
                                                                 "return -1"]),
     ("tictactoe-coach", "The mistake I see most from new players? The missed block.", "That's minus one, and most of "
      "the time you lose on the very next move.", "reward", None, [f"action not in {THEIR_WIN}", "return -1"]),
+    ("tictactoe-coach", "", "If your rival is threatening to complete a line and you don't stop it, that's minus one, "
+     "because you've just handed them the game.", "reward", None, [f"if {THEIR_WIN} and action not in {THEIR_WIN}:",
+                                                                  "return -1"]),
+    ("tictactoe-coach", "The mistake I see most from new players? The missed block. Your rival's got two lined up, the "
+     "last square is sitting there open, and you go and play somewhere else.", "That's minus one, and most of the time "
+     "you lose on the very next move.", "reward", None, [f"if {THEIR_WIN} and action not in {THEIR_WIN}:", "return -1"]),
+    ("tictactoe-coach", "", "If you make a habit of picking up that plus one by blocking, you'll never lose to a simple "
+     "threat.", "reward", None, [f"if action in {THEIR_WIN}:", "return 1"]),
+    ("tictactoe-plain", "", "A plain move that does not win, does not block and gives nothing away scores 0.", "reward",
+     LAST, ["return 0"]),
     # rules of play: occupied cells, what a move is, turns, how the game ends
     ("tictactoe-manual", "", "An occupied cell may not be selected on any later turn, and a mark, once placed, remains "
      "in its cell until the game concludes.", "policy", None, ["avoid([c for c in range(9) if board[c] != EMPTY])"]),
@@ -147,6 +157,10 @@ CASES = [
 
 # (paraphrase, sentence, kind, what no statement of that kind may contain): readings the reader used to give wrongly
 WRONG = [
+    ("tictactoe-coach", "If your rival is threatening to complete a line and you don't stop it, that's minus one, "
+     "because you've just handed them the game.", "reward", f"action in {MY_WIN}"),
+    ("tictactoe-coach", "If you make a habit of picking up that plus one by blocking, you'll never lose to a simple "
+     "threat.", "reward", "has_line(next_board"),
     ("tictactoe-manual", "Failure to block is the error most frequently committed by novices.", "policy",
      f"avoid({THEIR_WIN})"),
     ("tictactoe-manual", "Where the opponent already holds the centre, the player shall instead take a corner, which "

@@ -14,6 +14,7 @@ and ranked. Its output is pseudocode over the primitives of envs/tictactoe/primi
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from uri_core.sim.reader import Clause, Statement, Token
@@ -141,7 +142,7 @@ LEXICON: tuple[tuple[str, str], ...] = (
      "FORFEIT"),
     (r"count on|reckon with", "REPLY"),
     (r"respond(?:s|ed|ing)? to", "ANSWER"),
-    (r"neutral|quiet|ordinary|normal|any other|every other|all other|other moves?|everything else|anything else",
+    (r"neutral|quiet|ordinary|normal|plain|any other|every other|all other|other moves?|everything else|anything else",
      "NEUTRAL"),
     (r"(?:(?:first|second|third|fourth|fifth|next|last|own|one) )?(?:mark|marks|symbol|symbols|piece|pieces)", "MARK"),
     *_values(),
@@ -697,11 +698,16 @@ class TicTacToeGrammar:
             test = self._move_test(clause.previous.words)
         else:
             test = self._move_test(subject)
+        if test is None and rest[:1] and rest[0].text in ("by", "for"):
+            # "picking up that plus one by blocking, you'll ...": the move after "by", up to the next clause's subject
+            end = next((i for i, t in enumerate(rest) if i and (t.text == "," or t.concept in _ACTORS + ("WILL", "SHOULD"))),
+                       len(rest))
+            test = self._move_test(rest[:end])
         if test is None and pronoun:
             # "It scores +2.", "That's minus one.", "Such a move is valued at -2": the move the sentences before
             # describe, the nearest that singles one out
             earlier = [c for c in [*clause.earlier, clause.previous] if c is not None][-3:]
-            context = [t for c in earlier for t in c.words]
+            context = [c.words for c in reversed(earlier)]
             for before in reversed(earlier):
                 test = self._move_test(before.words, context)
                 if test not in (None, "action in empty_cells(board)"):
@@ -715,14 +721,16 @@ class TicTacToeGrammar:
                           title=clause.text, name=f"reward_{'minus_' if value < 0 else ''}{abs(value)}",
                           drawn_from=[n for n in drawn if n != clause.sentence])]
 
-    def _move_test(self, tokens: list[Token], context: list[Token] = ()) -> str | None:
-        """What a move must be for a reward to apply, read from the words that describe it; `context`, the words of
-        the sentences before, says whose threat a move "somewhere else" ignores."""
+    def _move_test(self, tokens: list[Token], context: Sequence[list[Token]] = ()) -> str | None:
+        """What a move must be for a reward to apply, read from the words that describe it; `context`, the clauses
+        before (the nearest first), says whose threat a move "somewhere else" ignores."""
         elsewhere = any(t.concept == "ANY_CELL" and re.search(r"\belse(?:where)?\b", t.text) for t in tokens)
         if elsewhere:   # "a novice who plays elsewhere", "puts a mark somewhere else": not where the threat is
-            owner, kind = self.context(tokens)
-            if not kind:
-                owner, kind = self.context(list(context))
+            owner, kind = "", ""
+            for words in [tokens, *context]:
+                owner, kind = self.context(words)
+                if kind:
+                    break
             if kind == "threat" and owner:
                 cells = f"winning_cells(board, {'player' if owner == 'me' else 'opponent(player)'})"
                 return f"{cells} and action not in {cells}"
@@ -732,7 +740,9 @@ class TicTacToeGrammar:
         found = phrases(tokens)
         if "LOSS" in concepts and all(p.target != "LOSS" for p in found):
             found.append(Phrase("TAKE", "LOSS", ""))  # "that move still loses": the loss is what the move does
-        for p in sorted(found, key=lambda p: (p.target != "LOSS", not p.target and not p.negated)):
+        # "... and you don't stop it": a move that leaves undone what it should do is what the score is for
+        missed = [p for p in found if p.negated and p.verb in ("BLOCK", "COMPLETE") and not p.target]
+        for p in sorted(found, key=lambda p: (p.target != "LOSS", p not in missed, not p.target and not p.negated)):
             if p.target == "LOSS":
                 return f"action in {_leaves('board', 'player', 'opponent(player)', 'loss')} or " \
                        f"has_line(next_board, opponent(player))"
