@@ -148,6 +148,11 @@ CASES = [
      ["if has_line(after, player):", "return game_over(player)"]),
     ("tictactoe-coach", "", "Every time, before you put pencil to paper, look for your own win.", "policy", None,
      [f"cells = {MY_WIN}"]),
+    ("football-coach", "", "Come off the sprint before you pass.", "policy", None,
+     ["sprinting(obs)", "return action_release_sprint"]),
+    ("football-coach", "", "Stay on the goal side of your man, always.", "policy", None, ["not we_have_ball(obs)"]),
+    ("football-plain", "", "If you are in front of goal, between the posts, just shoot.", "policy", None,
+     ["in_front_of_goal(my_zone(obs))", "return action_shot"]),
     # a bare participle after the comma is the order itself
     ("football-manual", "", "When trailing late in the match, the side shall accept greater risk, committing more players "
      "forward, shooting from longer range and playing balls into the box at an earlier stage.", "policy", None,

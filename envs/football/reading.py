@@ -201,23 +201,26 @@ LEXICON: tuple[tuple[str, str], ...] = (
     (r"clear(?:s|ed|ing)?(?: the ball| it| his lines)?|clearances?|boot(?:s)? it|hoof(?:s)? it", "CLEAR"),
     (r"pass(?:es|ed|ing)?|lay(?:s)? (?:it |the ball )?off|distribut(?:e|es|ing) (?:it|the ball)|play(?:s)? (?:it|the ball)"
      r" (?:to|back|backwards|sideways)|give(?:s)? (?:it|the ball) to|find(?:s)? (?:a|the) (?:teammate|free man)", "PASS"),
-    (r"the dribble|take (?:him|them|the man|his man) on|beat(?:s|ing)? (?:the|a|his) (?:man|defender|opponent)"
+    (r"the dribble|take (?:him|them|the man|his man|people|players|defenders|opponents|his marker|your man) on"
+     r"|keep(?:s|ing)? (?:it|the ball) (?:close|tight) to (?:your|his) feet|beat(?:s|ing)? (?:the|a|his) (?:man|defender|opponent)"
      r"|keep(?:s|ing)? the ball close", "DRIBBLE"),
-    (r"release(?:s)? the sprint|stop(?:s)? sprinting|stop running fast|slow(?:s)? down", "RELEASE_SPRINT"),
+    (r"release(?:s)? the sprint|stop(?:s)? sprinting|stop running fast|slow(?:s)? down|come off the sprint"
+     r"|ease off the sprint", "RELEASE_SPRINT"),
     (r"at full speed|burst(?:s)? forward", "SPRINT"),
     (r"cut(?:s|ting)? inside|cut(?:s|ting)? in|com(?:e|es|ing) inside|mov(?:e|es|ing) inside|drift(?:s|ing)? inside"
      r"|moving diagonally towards the centre", "CUT_INSIDE"),
     (r"run(?:s|ning)? at (?:goal|the defence|the defense|the defenders)|run(?:s|ning)? towards goal|driv(?:e|es|ing) at goal"
      r"|carr(?:y|ies|ying) (?:the ball|it)(?: forward)?|run(?:s|ning)? with the ball|head(?:s|ing)? for goal|attack(?:s|ing)? the goal"
-     r"|go(?:es)? forward|play(?:s)? forward", "RUN_GOAL"),
-    (r"counter-press(?:es|ing)?|press(?:es|ing)?(?: high)?|clos(?:e|es|ing) down|chas(?:e|es|ing)|go(?:es)? to the ball"
+     r"|go(?:es)? forward|play(?:s)? forward"
+     r"|go(?:es|ing)? (?:straight )?at (?:goal|the goal|the defence|their defence|the defenders|their back line)", "RUN_GOAL"),
+    (r"counter-press(?:es|ing)?|press(?:es|ing)?(?: high)?|clos(?:e|es|ing) down|chas(?:e|es|ing)|go(?:es)? to the ball|go(?:es)? (?:to|after) it(?= *$| *,)"
      r"|go(?:es)? for the ball|hunt(?:s|ing)? (?:the ball|him)|attack(?:s)? the ball", "PRESS"),
     (r"support(?:s|ing)?(?: the player| the attack)?|mov(?:e|es) up in support|in support|run(?:s)? into space"
      r"|make(?:s)? (?:a run|runs)|overlap(?:s|ping)?|offer(?:s)? (?:a pass|an option)|give(?:s)? width", "SUPPORT"),
     (r"push(?:es)? up|mov(?:e|es) up|push(?:es)? (?:more )?(?:players )?forward|step(?:s)? up|get(?:s)? forward",
      "ADVANCE"),
     (r"drop(?:s)? back|fall(?:s)? back|track(?:s)? back|get(?:s)? back|com(?:e|es) back", "RETREAT"),
-    (r"stay(?:s)? goal-side|keep(?:s)? goal-side|goal-side|stay(?:s)? between (?:the|his) (?:attacker|man|ball) and"
+    (r"stay(?:s)? goal-side|keep(?:s)? goal-side|goal-side|(?:stay(?:s)? |keep(?:s)? )?on the goal side(?: of (?:your|his|the) man)?|stay(?:s)? between (?:the|his) (?:attacker|man|ball) and"
      r" (?:the|his|your) (?:own )?goal", "GOAL_SIDE"),
     (r"mark(?:s|ing)?(?: tightly| closely)?|stay(?:s)? close to|track(?:s)? (?:his|the) (?:man|runner)", "MARK"),
     (r"stand(?:s)? still|stay(?:s)? in position|hold(?:s)? (?:your|his) position|wait(?:s)?", "STAND"),
@@ -267,7 +270,8 @@ _LEAD = {"always", "also", "just", "simply", "only", "please", "then", "now", "a
          "immediately", "quickly", "rather", "and", "try", "to", "first", "look", "for", "keep", "by", "all", "means",
          "use", "make", "play", "go"}
 _PREPOSITIONS = {"in", "on", "with", "without", "off", "against", "at", "during", "after", "from", "inside",
-                 "outside", "near", "within", "under", "for", "when", "once"}
+                 "outside", "near", "within", "under", "for", "when", "once", "between", "behind", "beyond", "around",
+                 "across", "close", "deep", "wide", "ahead", "where", "while", "whenever"}
 _TRIVIAL = {"SELF", "PLAYERS", "TEAM", "WILL", "SHOULD", "WHENEVER"}   # "whenever you can": no condition
 _RANKED = ("ORDER:",)
 
@@ -598,6 +602,8 @@ class FootballGrammar:
         """An imperative ("shoot", "never dive in"), "should" with a player as subject, or a player named by a
         role in the present tense ("the defenders retreat"). A relative clause ("a pass that ...") is none."""
         rest = [t for t in main if t.concept not in ("SHOULD", "WHENEVER", "KEEP") and t.text not in _LEAD]
+        while len(rest) > 1 and rest[0].concept.startswith(("PLACE:", "DIST_")) and rest[1].concept in ACTION:
+            rest = rest[1:]                             # "..., between the posts, just shoot": the place, then the order
         if rest and rest[0].concept in ("NEG", "CANNOT"):
             rest = [t for t in rest[1:] if t.concept != "SHOULD" and t.text not in _LEAD]
         if rest and rest is not main and len(rest) < len(main) and main[0].text in _LEAD and \
