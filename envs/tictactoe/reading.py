@@ -14,19 +14,22 @@ and ranked. Its output is pseudocode over the primitives of envs/tictactoe/primi
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from uri_core.sim.reader import Clause, Statement, Token
 from uri_core.sim.rules import LAST
 
-_CELL = r"(?:cell|square|space|spot|box|field|position|point)s?"
+_CELL = r"(?:box(?:es)?|(?:cell|square|space|spot|box|field|position|point)s?)"
 _NUM = {0: "zero|nothing|no points?", 1: "one|a point|a single point", 2: "two", 3: "three", 4: "four",
         5: "five", 10: "ten"}
 
 
 def _values() -> list[tuple[str, str]]:
     """Reward values: signed numbers, number words, points, penalties ("-2", "plus two", "a penalty of 1")."""
-    verbs = r"(?:scores?|earns?|gets?|gains?|receives?|is worth|are worth|worth|yields?|gives?|is given|counts? as)"
+    verbs = (r"(?:scores?|earns?|gets?|gains?|receives?|is worth|are worth|worth|yields?|gives?|is given|counts? as"
+             r"|(?:is |are )?(?:valued|rated|scored|marked|assessed) (?:at|as)|incurs?|carr(?:y|ies)|attracts?"
+             r"|(?:is |are )?(?:assigned|awarded|given))")
     out = [(rf"{verbs} (?:0|zero|nothing|no points?)|0 points|no points|no reward|(?:a )?(?:reward|score|value) of 0",
             "VALUE:0")]
     for n, word in _NUM.items():
@@ -36,7 +39,8 @@ def _values() -> list[tuple[str, str]]:
                rf"(?:lose|loses|losing|costs?|deduct(?:s|ed)?) (?:{word}|{n}) points?"]
         pos = [rf"\+ ?{n}", rf"plus (?:{word})", rf"(?:{word}|{n}) (?:points?|reward)",
                rf"a (?:reward|bonus|score|value) of \+?(?:{n}|{word})",
-               rf"{verbs} (?:{n}|{word})(?! in (?:a|one)\b| of (?:your|their|his|her|the|a)\b| marks?\b)"]
+               rf"{verbs} (?:{n}|{word})(?! in (?:a|one)\b| of (?:your|their|his|her|the|a)\b| marks?\b)"
+               if n != 1 else rf"{verbs} (?:1|a point|one point|a single point)\b"]   # "get one" is a pronoun
         out.append(("|".join(neg), f"VALUE:-{n}"))
         out.append(("|".join(pos), f"VALUE:{n}"))
     return out
@@ -48,6 +52,8 @@ LEXICON: tuple[tuple[str, str], ...] = (
      r"|the person you are playing", "OPP"),
     (r"beginners?|novices?|newcomers?|weaker players?|a child|children", "NOVICE"),
     (r"yourself|themselves|himself|herself|ourselves", "REFLEXIVE"),
+    # "the player ... his or her own line": the pronoun pair stands for the clause's subject
+    (r"(?:his or her|her or his)(?: own)?|he or she|she or he|him or her|himself or herself", "OWN"),
     (r"they|them|their|theirs|themselves|he|him|his|she|her|hers", "THEY"),
     (r"you|your|yours|your own|we|our|ours|us|i|me|my|mine|the mover|the player to move"
      r"|the side to move|the player whose turn it is", "SELF"),
@@ -62,7 +68,7 @@ LEXICON: tuple[tuple[str, str], ...] = (
      r"|decent|smart|clever|attentive|serious|capable", "CAREFUL"),
     (r"weak|careless|random|inexperienced|casual|sloppy", "WEAK"),
     # cells
-    (r"(?:the )?(?:diagonally )?opposite corner|the corner opposite|the far corner|the facing corner"
+    (r"(?:the )?(?:diagonally )?opposite corner|(?:the )?corner (?:that is )?(?:diagonally )?(?:opposite|facing)(?! side)|the corner opposite|the far corner|the facing corner"
      r"|the other end of the diagonal|(?:the )?corner facing (?:it|that one|theirs|them)|(?:the )?(?:corner|one|square|cell|box|spot) (?:diagonally )?(?:straight )?across"
      r" from (?:it|that|that one|theirs|them|their corner|the other)", "OPPOSITE_CORNER"),
     (r"(?:the )?middle (?:row|column)|(?:the )?(?:top|bottom|first|last|third) (?:row|column)"
@@ -73,9 +79,13 @@ LEXICON: tuple[tuple[str, str], ...] = (
      rf"|the heart of the board", "CENTRE"),
     (rf"(?:the )?corners?(?: {_CELL})?", "CORNER"),
     (r"(?:cell|square|position) [0-35-8]", "CELL_NUMBER"),
+    (rf"(?:an? |the |any )?(?:occupied|taken|filled|used|marked|full) {_CELL}|(?:an? |the )?{_CELL} (?:that|which) (?:is|are|has been)"
+     rf" (?:already )?(?:taken|occupied|filled|used|marked)|(?:an? |the )?{_CELL} (?:that|which) (?:already )?(?:has|have|holds?)"
+     rf" (?:a|an|any) (?:mark|symbol|piece)(?: in it)?", "TAKEN_CELL"),
     (rf"any (?:empty |free |open |other |remaining )?{_CELL}|anywhere(?: else)?|somewhere(?: else)?|elsewhere"
      rf"|any move|wherever (?:they|he|she|you) (?:like|likes|please|pleases)", "ANY_CELL"),
-    (rf"(?:the )?crossing {_CELL}|(?:a|the) {_CELL} where two (?:of (?:your|their|his|her|the) )?lines (?:cross|meet)"
+    (rf"(?:the )?(?:crossing|intersecting|intersection) {_CELL}|{_CELL} (?:at|in) which two (?:of (?:your|their|his|her|the"
+     rf"|the opponent's|the player's) )?(?:own )?lines (?:cross|meet|intersect)|(?:a|the) {_CELL} where two (?:of (?:your|their|his|her|the) )?lines (?:cross|meet)"
      rf"|where (?:two (?:of )?)?(?:your |their |his |her |the )?(?:own |opponent's )?lines (?:cross|meet|intersect)"
      rf"|(?:the )?intersection", "CROSSING"),
     (rf"(?:that|this|the)(?: empty| open| free)? (?:third|remaining|missing|last|open|free|vacant|only|empty) {_CELL}"
@@ -84,7 +94,8 @@ LEXICON: tuple[tuple[str, str], ...] = (
     # lines, threats, forks, wins
     (r"forks?|forking|double threats?|double attacks?|two threats(?: at once)?|two (?:winning )?(?:threats|lines) at once"
      r"|two ways to win|two winning (?:lines|threats|cells|moves)|two open lines", "FORK"),
-    (r"two in a (?:row|line|column|diagonal)|two (?:marks )?lined up|two (?:marks |symbols |pieces )?in (?:a|one) (?:row|line|column|diagonal)"
+    (rf"two[ -]in[ -]a[ -](?:row|line|column|diagonal)|two (?:of (?:the )?)?(?:{_CELL}|marks) (?:of|in|on|along) (?:a|an|one|the same"
+     rf"|any) (?:line|row|column|diagonal)|two (?:marks )?lined up|two (?:marks |symbols |pieces )?in (?:a|one) (?:row|line|column|diagonal)"
      r"|open (?:two|line|row)|threats?|winning threat|two of (?:your|their|his|her|the same) (?:marks|symbols)"
      r"|about to win|one (?:move|step|mark) (?:away )?from (?:winning|a win|victory)|set to win|poised to win"
      r"|(?:can|could) win (?:on|with|in) (?:the|their|his|her|your) next move", "THREAT"),
@@ -98,7 +109,7 @@ LEXICON: tuple[tuple[str, str], ...] = (
      r"|losing(?: the game)?|defeat|throws? (?:away )?the game|hands? the game|force a win|forces? a win", "LOSS"),
     (r"draws?|drawn|a tie|tied|stalemate|cat's game|no winner|nobody wins|neither player wins|nobody has won", "DRAW"),
     (rf"(?:the )?(?:board|grid) is full|(?:a )?full (?:board|grid)|(?:all|every one of the|all of the) (?:nine |9 )?"
-     rf"{_CELL} (?:are |is )?(?:filled|taken|occupied|full|used)|no empty {_CELL}(?: (?:left|remain|remaining))?"
+     rf"{_CELL} (?:are |is |get |gets |become |have been )?(?:filled|taken|occupied|full|used)|no empty {_CELL}(?: (?:left|remain|remaining))?"
      rf"|(?:the )?(?:board|grid) (?:fills up|is filled)|fills the board|no (?:more )?{_CELL} (?:are )?left", "FULL"),
     (r"(?:an |the |a )?(?:empty|blank|fresh|clear) (?:board|grid)|(?:the |your |a |an )?(?:first|opening) (?:move|turn)"
      r"|(?:the )?(?:board|grid) is (?:still )?(?:empty|blank|clear)|no marks? (?:are |is )?on the (?:board|grid)"
@@ -115,15 +126,23 @@ LEXICON: tuple[tuple[str, str], ...] = (
     (r"set(?:s|ting)? up|threaten(?:s|ed|ing)? to", "CREATE"),
     (r"open(?:s|ed|ing)? up", "LEAVE"),
     (r"is in|are in|sits? in|already (?:has|holds|took)", "HOLD"),
-    (r"(?:is|are|remains?|stays?|still) (?:empty|free|open|available|vacant|unoccupied|untaken|unclaimed)"
+    (r"(?:that |which )?(?:nobody|no one|no player) has (?:yet )?(?:used|taken|marked|played in|claimed|filled)(?: yet)?"
+     r"|(?:is|are|remains?|stays?|still) (?:empty|free|open|available|vacant|unoccupied|untaken|unclaimed)"
      r"|empty|free|vacant|unoccupied|untaken|available", "IS_EMPTY"),
     (r"(?:is|are|has been|have been) (?:already )?(?:taken|occupied|filled|gone|used|blocked)|already (?:taken|occupied)"
      r"|no longer (?:free|empty|available)", "IS_TAKEN"),
-    (r"is over|game over|finish(?:es|ed)? the game|stops? the game", "END"),
-    (r"take turns|taking turns|in turn|turn passes|moves? first|goes? first|plays? first|starts?", "TURNS"),
+    (r"is over|game over|finish(?:es|ed)? the game|stops? the game|(?:ends?|concludes?|terminates?) the game"
+     r"|(?:the )?game (?:stops|ends|finishes|concludes|terminates|is finished|is done)", "END"),
+    (r"take turns|taking turns|in turn|turn passes|moves? first|goes? first|plays? first|starts?"
+     r"|(?:the )?turn (?:then )?(?:passes|transfers|goes|moves|switches|changes) (?:over )?to|(?:has|have|gets?|takes?)"
+     r" (?:a|their|his|her|your|the next) (?:go|turn)|it(?: is|'s) (?:[\w']+ ){0,3}(?:go|turn)(?! to)"
+     r"|swap(?:s|ping)? (?:turns|over)|keep swapping", "TURNS"),
+    (r"forfeits?|forfeited|by forfeit|(?:is|are) not (?:a |an )?(?:legal|valid|allowed)(?: move)?|illegal(?: move)?"
+     r"|(?:does|do) not (?:count as|constitute|make) (?:a |an )?(?:legal |valid )?move|not (?:a )?(?:legal |valid )?move at all",
+     "FORFEIT"),
     (r"count on|reckon with", "REPLY"),
     (r"respond(?:s|ed|ing)? to", "ANSWER"),
-    (r"neutral|quiet|ordinary|normal|any other|every other|all other|other moves?|everything else|anything else",
+    (r"neutral|quiet|ordinary|normal|plain|any other|every other|all other|other moves?|everything else|anything else",
      "NEUTRAL"),
     (r"(?:(?:first|second|third|fourth|fifth|next|last|own|one) )?(?:mark|marks|symbol|symbols|piece|pieces)", "MARK"),
     *_values(),
@@ -139,10 +158,11 @@ CONCEPTS: dict[str, tuple[str, ...]] = {
     "COMPLETE": ("complete.v.01", "fill", "fill in", "fill up"),
     "BLOCK": ("block", "stop.v.03", "deny", "prevent", "thwart", "foil", "parry", "neutralise", "neutralize", "spoil",
               "refute", "plug"),
-    "TAKE": ("take", "choose.v.01", "play", "place", "put", "occupy", "claim", "grab", "seize", "pick", "secure",
+    "TAKE": ("take", "choose.v.01", "play", "place", "placement", "put", "write", "put down", "occupy", "claim", "grab", "seize", "pick", "secure",
              "prefer", "favour", "favor", "capture", "go for", "go in", "go into", "go to", "go after", "move in",
              "move into", "move to", "look for", "check for", "aim for", "hunt for", "search for"),
-    "CREATE": ("make.v.03", "build", "form", "engineer", "arrange", "prepare", "generate", "produce", "threaten", "get"),
+    "CREATE": ("make.v.03", "build", "form", "engineer", "arrange", "prepare", "generate", "produce", "threaten", "get",
+               "construct", "establish", "set up"),
     "LEAVE": ("leave", "let.v.01", "give", "hand", "offer", "present"),
     "HOLD": ("hold", "have", "own", "control"),
     "END": ("end", "conclude", "terminate"),
@@ -152,7 +172,7 @@ CONCEPTS: dict[str, tuple[str, ...]] = {
     "REWARD": ("reward", "score", "point", "earn", "worth", "penalty", "penalise", "penalize", "punish", "cost", "value"),
 }
 
-_TARGETS = ("CENTRE", "CORNER", "EDGE", "OPPOSITE_CORNER", "CELL_NUMBER", "ANY_CELL", "CROSSING", "THAT_CELL",
+_TARGETS = ("CENTRE", "CORNER", "EDGE", "OPPOSITE_CORNER", "CELL_NUMBER", "TAKEN_CELL", "ANY_CELL", "CROSSING", "THAT_CELL",
             "FORK", "THREAT", "LINE3", "LINE", "WIN", "LOSS")
 _VERBS = ("TAKE", "BLOCK", "CREATE", "COMPLETE", "LEAVE", "ANSWER")
 _ACTORS = ("OPP", "NOVICE", "THEY", "SELF", "MARK_X", "MARK_O", "PLAYER")
@@ -162,7 +182,7 @@ _LIST_WORDS = {"or", "and", "a", "an", "the", "any", "empty", "free", "open", "e
 _LEAD_WORDS = {"always", "also", "just", "simply", "only", "please", "then", "now", "again", "still", "instead",
                "immediately", "first", "quickly", "rather", "ever", "and", "keep", "continue", "carry", "on", "go",
                "by", "all", "means", "either"}
-_PRONOUNS = {"it", "that", "this", "which"}
+_PRONOUNS = {"it", "that", "this", "which", "such"}
 _CELL_GROUPS = {"CENTRE": "[CENTRE]", "CORNER": "CORNERS", "EDGE": "EDGES"}
 
 
@@ -214,6 +234,8 @@ def _owner(tokens: list[Token], i: int) -> str:
     after = tokens[i + 1:i + 4]
     if after and after[0].text in ("of", "for"):
         for tok in after[1:]:
+            if tok.concept == "OWN":
+                return "subject"
             if tok.concept in ("OPP", "NOVICE"):
                 return "other"
             if tok.concept == "THEY":
@@ -309,6 +331,25 @@ def _does_what_it_says(clause: Clause) -> bool:
                                                          for t in main) and bool(phrases(clause.condition))
 
 
+_FORBIDS = ("may not", "must not", "shall not", "should not")
+
+
+def _prohibition(main: list[Token]) -> bool:
+    """"You may not pick ...", "you cannot play in a box that is taken", "an occupied cell may not be selected":
+    a modal that forbids, with the player or (passive) the target as its subject."""
+    words = [t for t in main if t.text not in ("a", "an", "the", "any", "be", "ever", "simply", "also")]
+    if len(words) < 3 or words[2].concept not in _VERBS:
+        return False
+    forbids = words[1].concept == "NEG" and words[1].text in _FORBIDS or \
+        words[1].concept == "CANNOT" and any(t.concept == "TAKEN_CELL" for t in words)
+    return forbids and (words[0].concept in ("SELF", "PLAYER") or words[0].concept in _TARGETS)
+
+
+def _passive_prohibition(main: list[Token]) -> bool:
+    words = [t for t in main if t.text not in ("a", "an", "the", "any", "be", "ever", "simply", "also")]
+    return _prohibition(main) and words[0].concept in _TARGETS
+
+
 def _instruction(main: list[Token]) -> bool:
     """Whether a clause tells the player what to do: an imperative ("take", "never block", "avoid the corners"),
     a modal with the player as subject ("you should take", "X can take"), a passive one ("an edge should be
@@ -321,6 +362,8 @@ def _instruction(main: list[Token]) -> bool:
     rest = [t for t in main if t.concept not in ("SHOULD", "WHENEVER", "CANNOT") and t.text not in _LEAD_WORDS]
     if rest and rest[0].concept == "NEG":
         return any(t.concept in _TARGETS or t.concept in _VERBS for t in rest)
+    if _prohibition(main):
+        return True
     if rest and rest[0].concept in _VERBS:
         # an imperative is the verb's base form: "blocking only reacts" and "takes" are not orders
         return not re.search(r"^\w+(?:ing|s|ed)\b", rest[0].text) or rest[0].text.startswith(("pass", "press"))
@@ -365,6 +408,8 @@ class TicTacToeGrammar:
             return f"[opposite(c) for c in CORNERS if {board}[c] == {other} and {board}[opposite(c)] == EMPTY]"
         if p.target == "ANY_CELL":
             return f"empty_cells({board})"
+        if p.target == "TAKEN_CELL":
+            return f"[c for c in range(9) if {board}[c] != EMPTY]"
         if p.target == "THAT_CELL" and context:
             who = context  # "put your mark there": the cell is the threat's or fork's, not the mark's owner's
         if p.target in ("THAT_CELL", "CROSSING") and context_kind:
@@ -427,6 +472,9 @@ class TicTacToeGrammar:
         if not target:
             # "when they can", "every move", "it is your turn": no condition at all
             trivial = {"WHENEVER", "SELF", "TAKE", "SHOULD", "WILL", "PLAYER", "OPP", "THEY", "NOVICE", "CAREFUL"}
+            marks = [c for c in concepts if c in ("MARK_X", "MARK_O")]
+            if len(marks) == 1 and concepts[0] == "SELF" and set(concepts) <= trivial | set(marks) and not negated:
+                return f"{me} == {'X' if marks[0] == 'MARK_X' else 'O'}"   # "if you are X": the mover's mark
             return "True" if set(concepts) <= trivial else None
         if who == me and any(v in ("BLOCK", "TAKE", "ANSWER", "LEAVE") for v in verbs):
             return None  # "when you block a fork": the learner's own action, not a state of the board
@@ -514,17 +562,22 @@ class TicTacToeGrammar:
                 return []
             guard = "True"  # a ranked rule whose condition cannot be read applies in its rank's turn
         owner, kind = self.context(tokens)
+        drawn: list[int] = []
         if not kind and any(p.target == "THAT_CELL" for p in found) and not clause.has("NEG", "CANNOT"):
             # "Do you have two in a line with the third box empty? Fill that box.": the cell of the sentence before
             for before in reversed(clause.earlier[-2:]):
-                owner, kind = self.context(before.words)
+                # what the clause before checks ("examine whether the opponent holds two ...") before its condition
+                owner, kind = self.context(before.main)
+                if not kind:
+                    owner, kind = self.context(before.words)
                 if kind:
+                    drawn = [before.sentence]
                     break
         context = {"other": "opponent(player)", "me": "player"}.get(owner, "")
         if subject in ("MARK_X", "MARK_O"):
             mark = "X" if subject == "MARK_X" else "O"
             guard = f"player == {mark}" if guard == "True" else f"player == {mark} and {guard}"
-        flip = clause.has("NEG_AFTER")   # "... is a mistake"
+        flip = clause.has("NEG_AFTER") or _passive_prohibition(main)   # "... is a mistake", "X may not be played"
         out, preferred = [], ""
         for p in found:
             avoid = p.negated != flip
@@ -547,6 +600,8 @@ class TicTacToeGrammar:
                 out.append(self._statement("policy", clause, aside_guard, [f"avoid({cells})"], name=_name(p, True)))
         if clause.relative == "after":
             out.reverse()
+        for statement in out:
+            statement.drawn_from = drawn
         return out
 
     def _dynamics(self, clause: Clause) -> list[Statement]:
@@ -555,7 +610,23 @@ class TicTacToeGrammar:
         subject = _subject(clause.main)
         head = ["after = place(board, action, player)"]
         out: list[Statement] = []
-        lines_win = "LINE3" in concepts or "WIN" in concepts and "LINE" in concepts
+        drawn: list[int] = []
+        main_concepts = clause.concepts()
+        completes = "END" in main_concepts and "COMPLETE" in main_concepts and "LINE" in main_concepts
+        lines_win = ("LINE3" in concepts or "WIN" in main_concepts and "LINE" in main_concepts or completes) and \
+            not clause.has("CAUTION") and not any(c in ("NEG", "CANNOT") for c in clause.concepts("condition"))
+        if not lines_win and "FULL" not in concepts and ("END" in concepts or "DRAW" in concepts) and \
+                not any(c in _TARGETS or c in _VERBS for c in concepts) and subject not in ("other", "they") and \
+                any(t.text in ("this", "that", "then", "it", "so") for t in clause.words):
+            # "The game stops the moment someone does this.", "Then nobody wins.": the end of what the sentences
+            # before describe (three in a line, a full board)
+            said = {e.sentence: set(e.concepts("condition") + e.concepts()) for e in clause.earlier[-3:]}
+            before = set().union(*said.values()) if said else set()
+            lines_win = "LINE3" in before and "END" in concepts
+            if "FULL" in before and "LINE3" not in before:
+                concepts = [*concepts, "FULL"]
+            drawn = [n for n, found in said.items() if "LINE3" in found and lines_win or "FULL" in found and
+                     "FULL" in concepts]
         if lines_win and ("WIN" in concepts or "END" in concepts) and "THREAT" not in concepts and \
                 "DRAW" not in concepts and subject not in ("other", "they"):
             out.append(self._statement("dynamics", clause, "has_line(after, player)", ["return game_over(player)"],
@@ -564,6 +635,8 @@ class TicTacToeGrammar:
             out.append(self._statement("dynamics", clause, "not empty_cells(after) and not has_line(after, player)",
                                        ["return game_over(None)"], head, name="full_board_draws"))
         if out:
+            for statement in out:
+                statement.drawn_from = drawn
             return out
         main = clause.main
         cut = next((i for i, t in enumerate(main) if t.concept in ("COND", "UNLESS")), None)
@@ -587,9 +660,21 @@ class TicTacToeGrammar:
                 out.append(self._statement("dynamics", clause, guard, body, head,
                                            name="reply_" + _name(p, p.negated or clause.negated)))
             return out
+        if "FORFEIT" in concepts:
+            # "a move into an occupied cell is not a move at all; ... it counts as a forfeit": the one who tries
+            # loses; the occupied cell may be named in the sentences before ("If you try, it does not count")
+            drawn = sorted({c.sentence for c in [*clause.earlier[-2:], clause]
+                            if any(t.concept in ("TAKEN_CELL", "IS_TAKEN") for t in c.words)})
+            if drawn:
+                statement = self._statement("dynamics", clause, "board[action] != EMPTY",
+                                            ["return game_over(opponent(player))"], name="occupied_cell_forfeits")
+                statement.drawn_from = [n for n in drawn if n != clause.sentence]
+                return [statement]
         if "TURNS" in concepts:
             return [self._statement("dynamics", clause, None, ["next_player = opponent(player)"], name="turns_alternate")]
-        if "MARK" in concepts and "TAKE" in concepts and "IS_EMPTY" in concepts and subject == "player":
+        places = "MARK" in concepts and "TAKE" in concepts and "IS_EMPTY" in concepts and subject in ("player", "me") \
+            and not any(c in _TARGETS and c not in ("ANY_CELL", "THAT_CELL") for c in concepts) and not clause.negated
+        if places:   # "On your turn you write your own mark in one empty box": what a move is
             return [self._statement("dynamics", clause, None, head, name="a_move_places_a_mark")]
         return []
 
@@ -602,35 +687,62 @@ class TicTacToeGrammar:
             return [Statement("reward", [f"PRIORITY = {LAST}", f"return {value}"], LAST, clause.sentence,
                               title=clause.text, name="reward_any_other_move")]
         subject, rest = words[:values[0]], words[values[-1] + 1:]
-        described = [t for t in subject if t.concept or t.text not in ("a", "an", "the", "such", "this", "that", "each",
-                                                                       "every", "and")]
-        if not described:                       # "Scores: +2 for a win"
+        described = [t for t in subject if t.concept not in ("", "REWARD") or t.text not in (
+            "a", "an", "the", "such", "this", "that", "each", "every", "and", "is", "are", "s", "at", "as")]
+        pronoun = any(t.text in _PRONOUNS for t in subject)
+        drawn: list[int] = []
+        if not described and not pronoun:       # "Scores: +2 for a win"
             test = self._move_test(rest)
         elif all(t.concept == "THAT_CELL" or t.text in ("move", "one") for t in described) and \
                 clause.previous is not None:    # "..., and it scores -2": the move of the clause before
             test = self._move_test(clause.previous.words)
         else:
             test = self._move_test(subject)
-        before = clause.previous or (clause.earlier[-1] if clause.earlier else None)
-        if test is None and before is not None and any(t.text in _PRONOUNS for t in subject):
-            # "It scores +2.", "That's minus one.": the move the sentence before describes, if it singles one out
-            test = self._move_test(before.words)
-            if test == "action in empty_cells(board)":
+        if test is None and rest[:1] and rest[0].text in ("by", "for"):
+            # "picking up that plus one by blocking, you'll ...": the move after "by", up to the next clause's subject
+            end = next((i for i, t in enumerate(rest) if i and (t.text == "," or t.concept in _ACTORS + ("WILL", "SHOULD"))),
+                       len(rest))
+            test = self._move_test(rest[:end])
+        if test is None and pronoun:
+            # "It scores +2.", "That's minus one.", "Such a move is valued at -2": the move the sentences before
+            # describe, the nearest that singles one out
+            earlier = [c for c in [*clause.earlier, clause.previous] if c is not None][-3:]
+            context = [c.words for c in reversed(earlier)]
+            for before in reversed(earlier):
+                test = self._move_test(before.words, context)
+                if test not in (None, "action in empty_cells(board)"):
+                    drawn = [before.sentence]
+                    break
+            else:
                 test = None
         if test is None:
             return []
         return [Statement("reward", [f"if {test}:", f"    return {value}"], clause.rank, clause.sentence,
-                          title=clause.text, name=f"reward_{'minus_' if value < 0 else ''}{abs(value)}")]
+                          title=clause.text, name=f"reward_{'minus_' if value < 0 else ''}{abs(value)}",
+                          drawn_from=[n for n in drawn if n != clause.sentence])]
 
-    def _move_test(self, tokens: list[Token]) -> str | None:
-        """What a move must be for a reward to apply, read from the words that describe it."""
+    def _move_test(self, tokens: list[Token], context: Sequence[list[Token]] = ()) -> str | None:
+        """What a move must be for a reward to apply, read from the words that describe it; `context`, the clauses
+        before (the nearest first), says whose threat a move "somewhere else" ignores."""
+        elsewhere = any(t.concept == "ANY_CELL" and re.search(r"\belse(?:where)?\b", t.text) for t in tokens)
+        if elsewhere:   # "a novice who plays elsewhere", "puts a mark somewhere else": not where the threat is
+            owner, kind = "", ""
+            for words in [tokens, *context]:
+                owner, kind = self.context(words)
+                if kind:
+                    break
+            if kind == "threat" and owner:
+                cells = f"winning_cells(board, {'player' if owner == 'me' else 'opponent(player)'})"
+                return f"{cells} and action not in {cells}"
         tokens = [t for t in tokens if t.concept != "THAT_CELL"]
         concepts = [t.concept for t in tokens]
         # a move that loses is what its clause is about; a verb with no target ("fills the box") says least
         found = phrases(tokens)
         if "LOSS" in concepts and all(p.target != "LOSS" for p in found):
             found.append(Phrase("TAKE", "LOSS", ""))  # "that move still loses": the loss is what the move does
-        for p in sorted(found, key=lambda p: (p.target != "LOSS", not p.target and not p.negated)):
+        # "... and you don't stop it": a move that leaves undone what it should do is what the score is for
+        missed = [p for p in found if p.negated and p.verb in ("BLOCK", "COMPLETE") and not p.target]
+        for p in sorted(found, key=lambda p: (p.target != "LOSS", p not in missed, not p.target and not p.negated)):
             if p.target == "LOSS":
                 return f"action in {_leaves('board', 'player', 'opponent(player)', 'loss')} or " \
                        f"has_line(next_board, opponent(player))"
