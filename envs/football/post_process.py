@@ -15,8 +15,6 @@ import math
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from envs.football.state import (
     ACTION_DIRECTION,
     DIRECTION_STEP,
@@ -28,7 +26,7 @@ from envs.football.state import (
     canonical,
     game_time,
 )
-from uri_core.domain import InvalidState
+from uri_core.domain import InvalidState, SimInfo
 
 KEY_FIELDS = ("step", "score", "ball_ownership", "ball_ownership_player", "ball_zone", "active_player_zone")
 # fields an answer may give as well, where the mechanics alone would decide otherwise
@@ -42,7 +40,7 @@ def _pace() -> dict[str, float]:
     """sim_info's `pace`: the share of steps on which a player off the ball who has a direction, the ball's
     carrier and a loose ball change zone (GRF's, measured by benchmarks/grf_pace.py)."""
     path = Path(__file__).with_name("sim_info.yaml")
-    pace = yaml.safe_load(path.read_text(encoding="utf-8")).get("pace")
+    pace = getattr(SimInfo.load(path), "pace", None)
     if not isinstance(pace, dict) or set(pace) != set(_PACE_KEYS) \
             or not all(isinstance(pace[k], float) and 0 < pace[k] <= 1 for k in _PACE_KEYS):
         raise ValueError(f"{path}: pace must map {list(_PACE_KEYS)} each to a share of steps in (0, 1], got {pace!r}")
